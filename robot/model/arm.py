@@ -1,0 +1,303 @@
+"""Kinematics and statics of the 6-DOF arm (seed 002 sections 2.1-2.2, 3.2-3.3).
+
+Joints q0..q5 in radians; frames and signs as stated in :mod:`pneuma.robot.model.params`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+from pneuma.robot.model.params import NOMINAL, ArmParams, SliderCrank
+from pneuma.robot.model.rotations import Mat3, angle_between, elementary, rot
+
+Vec = NDArray[np.float64]
+
+IK_POSITION_TOLERANCE_M = 1e-6
+"""A solution whose tip misses the target by more than this is not a solution (1 um: far below the
+2 um encoder resolution of the system, far above the solver's round-off)."""
+IK_ORIENTATION_TOLERANCE_RAD = 1e-6
+WRIST_SINGULAR_SIN = 1e-6
+"""|sin q4| below this: the shaft is parallel to the forearm and q3, q5 are not separable."""
+JOINT_NAMES = ("q0", "q1", "q2", "q3", "q4", "q5")
+
+
+def _as_joints(q: Vec | list[float] | tuple[float, ...]) -> Vec:
+    arr = np.asarray(q, dtype=np.float64)
+    if arr.shape != (6,):
+        raise ValueError(f"arm joints must be 6 angles q0..q5 in rad, got shape {arr.shape}")
+    return arr
+
+
+# ------------------------------------------------------------------------------ forward kinematics
+@dataclass(frozen=True)
+class ArmPose:
+    """Forward kinematics of one joint vector, with the intermediate points (all in ``base``)."""
+
+    p_base_tip: Vec
+    R_base_tip: Mat3
+    p_base_wrist: Vec
+    p_base_elbow: Vec
+
+
+def forward(q: Vec | list[float] | tuple[float, ...], arm: ArmParams = NOMINAL.arm) -> ArmPose:
+    """Tip position eq. (1) and orientation eq. (2) of seed 002.
+
+    P_t = R0 (R1 [0 L1 0]' + R2 ([0 L2 -l2]' + R3 R4 [0 Lt 0]')),  R_t = R0 R2 R3 R4 R5.
+    q1 does not enter R_t: the timing pulley keeps the forearm angle q2 absolute.
+    """
+    q = _as_joints(q)
+    g = arm.geometry
+    R0, R1, R2, R3, R4, R5 = elementary("zxxyxy", q)
+    elbow = R0 @ (R1 @ np.array([0.0, g.L1_m, 0.0]))
+    wrist = elbow + R0 @ R2 @ np.array([0.0, g.L2_m, -g.l2_m])
+    R_w = R0 @ R2 @ R3 @ R4
+    tip = wrist + R_w @ np.array([0.0, g.Lt_m, 0.0])
+    return ArmPose(p_base_tip=tip, R_base_tip=R_w @ R5, p_base_wrist=wrist, p_base_elbow=elbow)
+
+
+def shaft_axis(R_base_tip: Mat3) -> Vec:
+    """The tool shaft direction in ``base``: the tip frame's +y axis (seed 002 eq. (1), (14))."""
+    return np.asarray(R_base_tip[:, 1], dtype=np.float64)
+
+
+def within_limits(q: Vec, arm: ArmParams = NOMINAL.arm, margin_rad: float = 0.0) -> bool:
+    lo = np.asarray(arm.limits.q_min_rad) + margin_rad
+    hi = np.asarray(arm.limits.q_max_rad) - margin_rad
+    return bool(np.all(q >= lo) and np.all(q <= hi))
+
+
+def limit_violations(q: Vec, arm: ArmParams = NOMINAL.arm) -> list[str]:
+    """Human-readable list of the joints outside their limits, with the limits."""
+    out = []
+    for i, (v, lo, hi) in enumerate(zip(q, arm.limits.q_min_rad, arm.limits.q_max_rad,
+                                        strict=True)):
+        if v < lo - 1e-12 or v > hi + 1e-12:
+            out.append(f"{JOINT_NAMES[i]} = {math.degrees(v):.1f} deg outside "
+                       f"[{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg")
+    return out
+
+
+# ------------------------------------------------------------------------------ inverse kinematics
+@dataclass(frozen=True)
+class IKResult:
+    """Outcome of :func:`inverse`: the joints, how well they reach the target, and why not."""
+
+    joints_rad: Vec
+    residual_m: float
+    orientation_residual_rad: float
+    reachable: bool
+    reason: str
+    """Empty when reachable; otherwise which limit or which part of the workspace failed."""
+
+
+def _planar_closed_form(y: float, z: float, arm: ArmParams) -> list[tuple[float, float]]:
+    """Both elbow branches of the J1-J2 plane problem, eq. (6), by the law of cosines."""
+    g = arm.geometry
+    L2e = math.hypot(g.L2_m, g.l2_m)
+    gamma = math.atan2(g.l2_m, g.L2_m)  # forearm vector [L2, -l2] sits gamma below the q2 direction
+    rho2 = y * y + z * z
+    c = (rho2 - g.L1_m**2 - L2e**2) / (2.0 * g.L1_m * L2e)
+    c = min(1.0, max(-1.0, c))
+    out = []
+    for rel in (math.acos(c), -math.acos(c)):  # rel = (q2 - gamma) - q1, the elbow angle
+        q1 = math.atan2(z, y) - math.atan2(L2e * math.sin(rel), g.L1_m + L2e * math.cos(rel))
+        out.append((q1, q1 + rel + gamma))
+    return out
+
+
+def _planar_residual(x: Vec, y: float, z: float, arm: ArmParams) -> Vec:
+    """E_ref of seed 002 eq. (6): the wrist's in-plane position error for (q1, q2)."""
+    g = arm.geometry
+    q1, q2 = x
+    return np.array([
+        g.L1_m * math.cos(q1) + g.L2_m * math.cos(q2) + g.l2_m * math.sin(q2) - y,
+        g.L1_m * math.sin(q1) + g.L2_m * math.sin(q2) - g.l2_m * math.cos(q2) - z,
+    ])
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _wrist_solutions(R_w: Mat3, q3_seed: float) -> list[tuple[float, float, float]]:
+    """q3, q4, q5 from R_w = R3 R4 R5 = Ry(q3) Rx(q4) Ry(q5), eq. (7)-(10).
+
+    Eq. (7) up to the sign convention of R5; q4 from eq. (9)-(10). Both wrist branches are returned;
+    at the singularity (shaft parallel to the forearm) q3 keeps its seed.
+    """
+    s4 = math.hypot(R_w[0, 1], R_w[2, 1])
+    if s4 < WRIST_SINGULAR_SIN:
+        q3 = q3_seed
+        q4 = 0.0 if R_w[1, 1] > 0 else math.pi
+        M = rot("x", q4).T @ rot("y", q3).T @ R_w  # = Ry(q5)
+        return [(q3, q4, math.atan2(M[0, 2], M[0, 0]))]
+    out = []
+    for sign in (1.0, -1.0):
+        q3 = math.atan2(sign * R_w[0, 1], sign * R_w[2, 1])
+        p_t = rot("y", q3).T @ R_w @ np.array([0.0, 1.0, 0.0])  # eq. (10)
+        q4 = math.atan2(p_t[2], p_t[1])  # eq. (9)
+        q5 = math.atan2(sign * R_w[1, 0], -sign * R_w[1, 2])  # eq. (7)
+        out.append((q3, q4, q5))
+    return out
+
+
+def inverse(p_base_tip: Vec, R_base_tip: Mat3, arm: ArmParams = NOMINAL.arm,
+            q_seed: Vec | None = None) -> IKResult:
+    """Joint angles that put the tip at ``p_base_tip`` with orientation ``R_base_tip``.
+
+    Follows seed 002 eq. (3)-(10): the wrist point eq. (3); q0 eq. (4) (atan2(-x_w, y_w) for the
+    right-handed R0 used here); the J1-J2 plane problem eq. (5)-(6), solved in closed form for both
+    elbow branches and refined by a bounded least-squares minimisation of E_ref within the joint
+    limits; the wrist eq. (7)-(10). Among the candidates the one within limits nearest to ``q_seed``
+    (default: the nominal pivot pose) wins. The residual is checked by forward kinematics.
+    """
+    p_base_tip = np.asarray(p_base_tip, dtype=np.float64)
+    R_base_tip = np.asarray(R_base_tip, dtype=np.float64)
+    if p_base_tip.shape != (3,) or R_base_tip.shape != (3, 3):
+        raise ValueError("inverse() takes a 3-vector position and a 3x3 rotation")
+    if not (np.all(np.isfinite(p_base_tip)) and np.all(np.isfinite(R_base_tip))):
+        raise ValueError("inverse() needs finite numbers")
+    seed = np.asarray(NOMINAL.pivot.nominal_joints_rad if q_seed is None else q_seed, dtype=np.float64)
+    g, lim = arm.geometry, arm.limits
+    lo, hi = np.asarray(lim.q_min_rad), np.asarray(lim.q_max_rad)
+
+    p_w = p_base_tip - R_base_tip @ np.array([0.0, g.Lt_m, 0.0])  # eq. (3)
+    if math.hypot(p_w[0], p_w[1]) < 1e-9:
+        q0 = float(seed[0])
+    else:
+        q0 = math.atan2(-p_w[0], p_w[1])  # eq. (4)
+    R0 = rot("z", q0)
+    p_w_arm = R0.T @ p_w  # eq. (5): y', z' in the plane of the arm
+    y, z = float(p_w_arm[1]), float(p_w_arm[2])
+
+    candidates: list[Vec] = []
+    for q1_0, q2_0 in _planar_closed_form(y, z, arm):
+        x0 = np.array([_wrap(q1_0), _wrap(q2_0)])
+        if np.any(x0 < lo[1:3]) or np.any(x0 > hi[1:3]) or np.any(
+                np.abs(_planar_residual(x0, y, z, arm)) > IK_POSITION_TOLERANCE_M):
+            # Outside the limits or the reach: the nearest point within the limits, by a bounded
+            # minimisation of E_ref started from the clipped closed form.
+            sol = least_squares(_planar_residual, np.clip(x0, lo[1:3], hi[1:3]), args=(y, z, arm),
+                                bounds=(lo[1:3], hi[1:3]), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+            x0 = sol.x
+        q1, q2 = (float(v) for v in x0)
+        R_w = rot("x", q2).T @ R0.T @ R_base_tip  # eq. (8)
+        for q3, q4, q5 in _wrist_solutions(R_w, float(seed[3])):
+            candidates.append(np.array([q0, q1, q2, q3, q4, q5]))
+
+    def score(q: Vec) -> tuple[int, float]:
+        """Valid solutions first, nearest the seed; otherwise the smallest miss."""
+        err = float(np.linalg.norm(forward(q, arm).p_base_tip - p_base_tip))
+        if within_limits(q, arm) and err <= IK_POSITION_TOLERANCE_M:
+            return (0, float(np.linalg.norm(q - seed)))
+        return (1, err)
+
+    best = min(candidates, key=score)
+    pose = forward(best, arm)
+    residual = float(np.linalg.norm(pose.p_base_tip - p_base_tip))
+    ang = angle_between(pose.R_base_tip, R_base_tip)
+    reasons = limit_violations(best, arm)
+    if residual > IK_POSITION_TOLERANCE_M:
+        reach = math.hypot(y, z)
+        reasons.insert(0, f"the wrist point is {reach * 1000:.1f} mm from J1, outside the arm's "
+                       f"reach within the J1/J2 limits (tip misses by {residual * 1000:.2f} mm)")
+    elif ang > IK_ORIENTATION_TOLERANCE_RAD:
+        reasons.insert(0, f"the orientation cannot be reached (off by {math.degrees(ang):.2f} deg)")
+    return IKResult(joints_rad=best, residual_m=residual, orientation_residual_rad=ang,
+                    reachable=not reasons, reason="; ".join(reasons))
+
+
+# ------------------------------------------------------------------------------------------ statics
+def cylinder_length(q: float, drive: SliderCrank) -> float:
+    """Length d of a slider-crank cylinder at joint angle q (seed 002 Fig. 4)."""
+    phi = q + drive.offset_rad
+    return math.sqrt(drive.r_m**2 + drive.a_m**2 - 2.0 * drive.r_m * drive.a_m * math.cos(phi))
+
+
+def drive_jacobian(q: float, drive: SliderCrank) -> float:
+    """J_a of seed 002 eq. (11): tau = J_a f, J_a = dd/dq = r a sin(q + offset) / d, in metres."""
+    phi = q + drive.offset_rad
+    return drive.r_m * drive.a_m * math.sin(phi) / cylinder_length(q, drive)
+
+
+def gravity_torque(q: Vec, arm: ArmParams = NOMINAL.arm) -> Vec:
+    """Holding torques [tau_g1, tau_g2] of the arm's own weight, seed 002 eq. (12), N m."""
+    m, g = arm.masses, arm.masses.g_m_per_s2
+    c1, c2, s2 = math.cos(q[1]), math.cos(q[2]), math.sin(q[2])
+    return np.array([
+        (m.M1_kg * m.Lg1_m + m.M2_kg * arm.geometry.L1_m) * g * c1,
+        m.M2_kg * g * (m.Lg2_m * c2 + m.lg2_m * s2),
+    ])
+
+
+def compensation_torque(q: Vec, arm: ArmParams = NOMINAL.arm) -> Vec:
+    """Torques [tau_gc1, tau_gc2] the gas spring and the springs apply, seed 002 eq. (13), N m.
+
+    tau_gc1 = a b C1 f_gs / sqrt(a^2 + b^2 + 2 a b S1),  tau_gc2 = k_s J_a2 (d2 - d_n).
+    Positive raises the arm, so the holding torque left to the actuators is tau_g - tau_gc.
+    """
+    gc = arm.gravity_compensation
+    s1, c1 = math.sin(q[1]), math.cos(q[1])
+    a, b = gc.a_m, gc.b_m
+    tau1 = a * b * c1 * gc.f_gs_n / math.sqrt(a * a + b * b + 2.0 * a * b * s1)
+    d2 = cylinder_length(float(q[2]), arm.drives.J2)
+    tau2 = gc.k_s_n_per_m * drive_jacobian(float(q[2]), arm.drives.J2) * (d2 - gc.d_n_m)
+    return np.array([tau1, tau2])
+
+
+def instrument_torque(q: Vec, arm: ArmParams = NOMINAL.arm) -> Vec:
+    """Holding torques [tau_1..tau_4] of the mounted instrument, seed 002 eq. (19), N m."""
+    inst, g = arm.instrument, arm.masses.g_m_per_s2
+    geo = arm.geometry
+    S = np.sin(q)
+    C = np.cos(q)
+    mg, Ltg = inst.m_kg * g, inst.Ltg_m
+    return mg * np.array([
+        geo.L1_m * C[1],
+        geo.L2_m * C[2] + geo.l2_m * S[2] + Ltg * (C[2] * C[4] - S[2] * C[3] * S[4]),
+        -Ltg * C[2] * S[3] * S[4],
+        Ltg * (-S[2] * S[3] + C[2] * C[3] * C[4]),
+    ])
+
+
+def gravity_feedforward(q: Vec, arm: ArmParams = NOMINAL.arm, with_instrument: bool = True
+                        ) -> Vec:
+    """Feedforward holding torques for J0..J5, seed 002 eq. (18) plus eq. (19), N m.
+
+    Eq. (18) writes tau_ga = tau_g + tau_gc with tau_gc counted as a load; with the spring torque of
+    :func:`compensation_torque` counted as raising, that is tau_g - tau_gc. The instrument term of
+    eq. (19) is added when ``with_instrument``.
+    """
+    q = _as_joints(q)
+    out = np.zeros(6)
+    out[1:3] = gravity_torque(q, arm) - compensation_torque(q, arm)
+    if with_instrument:
+        out[1:5] += instrument_torque(q, arm)
+    return out
+
+
+def yaw_inertia(q1: float, q2: float, arm: ArmParams = NOMINAL.arm) -> float:
+    """Yaw inertia I(q1, q2) of seed 002 eq. (26) with the Table 2 parameters, kg m^2.
+
+    I = I0z + I1y S1^2 + I1z C1^2 - 2 I1yz S1 C1 + I2y S2^2 + I2z C2^2 - 2 I2yz S2 C2, the form
+    Table 2 was fitted in (the mass terms of the first line of eq. (26) folded into I1z, I2z; its
+    "I1z C2^2" is read as I2z C2^2).
+    """
+    return float(yaw_inertia_regressor(q1, q2) @ yaw_inertia_vector(arm))
+
+
+def yaw_inertia_regressor(q1: float, q2: float) -> Vec:
+    """Row phi with I(q1, q2) = phi . theta, theta = (I0z, I1y, I1z, I1yz, I2y, I2z, I2yz)."""
+    s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
+    return np.array([1.0, s1 * s1, c1 * c1, -2.0 * s1 * c1, s2 * s2, c2 * c2, -2.0 * s2 * c2])
+
+
+def yaw_inertia_vector(arm: ArmParams = NOMINAL.arm) -> Vec:
+    y = arm.yaw_inertia
+    return np.array([y.I0z_kg_m2, y.I1y_kg_m2, y.I1z_kg_m2, y.I1yz_kg_m2, y.I2y_kg_m2,
+                     y.I2z_kg_m2, y.I2yz_kg_m2])
