@@ -8,17 +8,27 @@ import math
 import sys
 
 import numpy as np
-
 from pneuma.robot.cli._args import finite_float
 from pneuma.robot.model import pivot
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--rcm", nargs=3, type=finite_float, required=True, metavar=("X", "Y", "Z"),
-                   help="RCM position in base, metres")
-    p.add_argument("--pivot", nargs=4, type=finite_float, required=True,
-                   metavar=("YAW", "PITCH", "DEPTH", "ROLL"),
-                   help="pivot pose: yaw and pitch (rad), insertion depth (m), roll (rad)")
+    p.add_argument(
+        "--rcm",
+        nargs=3,
+        type=finite_float,
+        required=True,
+        metavar=("X", "Y", "Z"),
+        help="RCM position in base, metres",
+    )
+    p.add_argument(
+        "--pivot",
+        nargs=4,
+        type=finite_float,
+        required=True,
+        metavar=("YAW", "PITCH", "DEPTH", "ROLL"),
+        help="pivot pose: yaw and pitch (rad), insertion depth (m), roll (rad)",
+    )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -41,8 +51,7 @@ def run(args: argparse.Namespace) -> int:
         for n, v in zip(names, sol.ik.joints_rad, strict=True):
             print(f"{n} = {v: .6f} rad  ({math.degrees(v): 8.3f} deg)")
         tip = sol.p_base_tip
-        print(f"tip = [{tip[0]:.5f}, {tip[1]:.5f}, {tip[2]:.5f}] m, residual "
-              f"{sol.ik.residual_m:.2e} m")
+        print(f"tip = [{tip[0]:.5f}, {tip[1]:.5f}, {tip[2]:.5f}] m, residual {sol.ik.residual_m:.2e} m")
     if not sol.reachable:
         print(f"pneuma ik: unreachable: {sol.reason}", file=sys.stderr)
         return 1

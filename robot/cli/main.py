@@ -13,14 +13,15 @@ from pneuma.robot.errors import PneumaError
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "model": ("pneuma.robot.cli.model_cmd", "print the kinematic model and every parameter"),
     "ik": ("pneuma.robot.cli.ik_cmd", "solve the arm for a pivot pose about an RCM"),
+    "bench": ("pneuma.robot.cli.bench_cmd", "run a benchmark (sim: the plant's speed and accuracy)"),
 }
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pneuma",
-        description="Teleoperation console and control stack for a pneumatically driven "
-                    "surgical robot.")
+        description="Teleoperation console and control stack for a pneumatically driven surgical robot.",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module, help_text) in SUBCOMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)

@@ -16,8 +16,7 @@ from pneuma.robot.model.urdf import build_urdf
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the model as JSON")
-    p.add_argument("--urdf", metavar="PATH", type=Path,
-                   help="write the URDF of the arm and forceps to PATH")
+    p.add_argument("--urdf", metavar="PATH", type=Path, help="write the URDF of the arm and forceps to PATH")
 
 
 def describe(params: RobotParams = NOMINAL) -> dict[str, Any]:
@@ -29,8 +28,7 @@ def describe(params: RobotParams = NOMINAL) -> dict[str, Any]:
     urdf = yourdfpy.URDF.load(io.StringIO(build_urdf(params)), load_meshes=False)
     joints = []
     for name, j in urdf.joint_map.items():
-        entry: dict[str, Any] = {"name": name, "type": j.type, "parent": j.parent,
-                                 "child": j.child}
+        entry: dict[str, Any] = {"name": name, "type": j.type, "parent": j.parent, "child": j.child}
         if j.limit is not None and j.type != "fixed":
             entry["limits_rad"] = [j.limit.lower, j.limit.upper]
         if j.mimic is not None:
@@ -42,11 +40,17 @@ def describe(params: RobotParams = NOMINAL) -> dict[str, Any]:
         "joints": joints,
         "actuated_joints": list(urdf.actuated_joint_names),
         "default_rcm_m": [float(v) for v in pivot.default_rcm(params)],
-        "pivot_limits": {"yaw_rad": list(pv.yaw_range_rad), "pitch_rad": list(pv.pitch_range_rad),
-                         "depth_m": list(pv.depth_range_m), "roll_rad": list(pv.roll_range_rad),
-                         "cone_half_angle_rad": pv.cone_half_angle_rad},
-        "parameters": [{"name": f"{r.group}.{r.name}", "value": r.value, "unit": r.unit,
-                        "source": r.source} for r in iter_params(params)],
+        "pivot_limits": {
+            "yaw_rad": list(pv.yaw_range_rad),
+            "pitch_rad": list(pv.pitch_range_rad),
+            "depth_m": list(pv.depth_range_m),
+            "roll_rad": list(pv.roll_range_rad),
+            "cone_half_angle_rad": pv.cone_half_angle_rad,
+        },
+        "parameters": [
+            {"name": f"{r.group}.{r.name}", "value": r.value, "unit": r.unit, "source": r.source}
+            for r in iter_params(params)
+        ],
     }
 
 

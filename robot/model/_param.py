@@ -29,6 +29,13 @@ _UNIT_SUFFIXES: tuple[tuple[str, str], ...] = (
     ("_per_s", "1/s"),
     ("_kg_m2", "kg m^2"),
     ("_m2_per_v", "m^2/V"),
+    ("_m3_per_s_pa", "m^3/(s Pa)"),
+    ("_m3_per_rad", "m^3/rad"),
+    ("_kg_per_m3", "kg/m^3"),
+    ("_j_per_kg_k", "J/(kg K)"),
+    ("_pa_rms", "Pa (rms)"),
+    ("_rad_rms", "rad (rms)"),
+    ("_m_rms", "m (rms)"),
     ("_m_per_s2", "m/s^2"),
     ("_m2", "m^2"),
     ("_m3", "m^3"),
@@ -65,8 +72,9 @@ def unit_of(name: str) -> str:
     for suffix, unit in _UNIT_SUFFIXES:
         if name.endswith(suffix):
             return unit
-    raise ValueError(f"parameter name {name!r} has no unit suffix; known: "
-                     + ", ".join(s for s, _ in _UNIT_SUFFIXES))
+    raise ValueError(
+        f"parameter name {name!r} has no unit suffix; known: " + ", ".join(s for s, _ in _UNIT_SUFFIXES)
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,8 +88,7 @@ class ParamRecord:
     source: str
 
 
-def iter_params(obj: Any, group: str = "", inherited_source: str | None = None
-                ) -> Iterator[ParamRecord]:
+def iter_params(obj: Any, group: str = "", inherited_source: str | None = None) -> Iterator[ParamRecord]:
     """Walk a tree of parameter dataclasses, yielding every leaf with its unit and source.
 
     A nested dataclass declared with :func:`param` passes its source down to its own fields.
@@ -95,5 +102,4 @@ def iter_params(obj: Any, group: str = "", inherited_source: str | None = None
             continue
         if source is None:
             raise ValueError(f"parameter {path} has no documented source")
-        yield ParamRecord(group=group, name=f.name, value=value, unit=unit_of(f.name),
-                          source=source)
+        yield ParamRecord(group=group, name=f.name, value=value, unit=unit_of(f.name), source=source)

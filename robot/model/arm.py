@@ -10,10 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
-
 from pneuma.robot.model.params import NOMINAL, ArmParams, SliderCrank
 from pneuma.robot.model.rotations import Mat3, angle_between, elementary, rot
+from scipy.optimize import least_squares
 
 Vec = NDArray[np.float64]
 
@@ -36,12 +35,14 @@ def _as_joints(q: Vec | list[float] | tuple[float, ...]) -> Vec:
 # ------------------------------------------------------------------------------ forward kinematics
 @dataclass(frozen=True)
 class ArmPose:
-    """Forward kinematics of one joint vector, with the intermediate points (all in ``base``)."""
+    """Forward kinematics of one joint vector, with the intermediate frames (all in ``base``)."""
 
     p_base_tip: Vec
     R_base_tip: Mat3
     p_base_wrist: Vec
     p_base_elbow: Vec
+    R_base_joint: NDArray[np.float64]
+    """(6, 3, 3): the frame each joint turns in, R0, R0, R0, R0 R2, R0 R2 R3, R0 R2 R3 R4."""
 
 
 def forward(q: Vec | list[float] | tuple[float, ...], arm: ArmParams = NOMINAL.arm) -> ArmPose:
@@ -57,7 +58,39 @@ def forward(q: Vec | list[float] | tuple[float, ...], arm: ArmParams = NOMINAL.a
     wrist = elbow + R0 @ R2 @ np.array([0.0, g.L2_m, -g.l2_m])
     R_w = R0 @ R2 @ R3 @ R4
     tip = wrist + R_w @ np.array([0.0, g.Lt_m, 0.0])
-    return ArmPose(p_base_tip=tip, R_base_tip=R_w @ R5, p_base_wrist=wrist, p_base_elbow=elbow)
+    R02 = R0 @ R2
+    R_joint = np.stack([np.eye(3), R0, R0, R02, R02 @ R3, R_w])
+    return ArmPose(
+        p_base_tip=tip, R_base_tip=R_w @ R5, p_base_wrist=wrist, p_base_elbow=elbow, R_base_joint=R_joint
+    )
+
+
+_JOINT_AXES = np.array(
+    [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+)
+
+
+def point_jacobian(pose: ArmPose, p_base_point: Vec) -> NDArray[np.float64]:
+    """d p / d q (3, 6) of a point fixed to the instrument (after J5), for a pose from :func:`forward`.
+
+    Geometric columns z_i x (p - o_i), except J1: through the timing pulley it translates the
+    forearm without turning it, so its column is z_1 x (elbow - o_1).
+    """
+    p = np.asarray(p_base_point, dtype=np.float64)
+    axes = np.einsum("kij,kj->ki", pose.R_base_joint, _JOINT_AXES)
+    origins = [
+        np.zeros(3),
+        np.zeros(3),
+        pose.p_base_elbow,
+        pose.p_base_wrist,
+        pose.p_base_wrist,
+        pose.p_base_wrist,
+    ]
+    J = np.empty((3, 6))
+    for i in range(6):
+        lever = pose.p_base_elbow if i == 1 else p - origins[i]
+        J[:, i] = np.cross(axes[i], lever)
+    return J
 
 
 def shaft_axis(R_base_tip: Mat3) -> Vec:
@@ -74,11 +107,12 @@ def within_limits(q: Vec, arm: ArmParams = NOMINAL.arm, margin_rad: float = 0.0)
 def limit_violations(q: Vec, arm: ArmParams = NOMINAL.arm) -> list[str]:
     """Human-readable list of the joints outside their limits, with the limits."""
     out = []
-    for i, (v, lo, hi) in enumerate(zip(q, arm.limits.q_min_rad, arm.limits.q_max_rad,
-                                        strict=True)):
+    for i, (v, lo, hi) in enumerate(zip(q, arm.limits.q_min_rad, arm.limits.q_max_rad, strict=True)):
         if v < lo - 1e-12 or v > hi + 1e-12:
-            out.append(f"{JOINT_NAMES[i]} = {math.degrees(v):.1f} deg outside "
-                       f"[{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg")
+            out.append(
+                f"{JOINT_NAMES[i]} = {math.degrees(v):.1f} deg outside "
+                f"[{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg"
+            )
     return out
 
 
@@ -114,10 +148,12 @@ def _planar_residual(x: Vec, y: float, z: float, arm: ArmParams) -> Vec:
     """E_ref of seed 002 eq. (6): the wrist's in-plane position error for (q1, q2)."""
     g = arm.geometry
     q1, q2 = x
-    return np.array([
-        g.L1_m * math.cos(q1) + g.L2_m * math.cos(q2) + g.l2_m * math.sin(q2) - y,
-        g.L1_m * math.sin(q1) + g.L2_m * math.sin(q2) - g.l2_m * math.cos(q2) - z,
-    ])
+    return np.array(
+        [
+            g.L1_m * math.cos(q1) + g.L2_m * math.cos(q2) + g.l2_m * math.sin(q2) - y,
+            g.L1_m * math.sin(q1) + g.L2_m * math.sin(q2) - g.l2_m * math.cos(q2) - z,
+        ]
+    )
 
 
 def _wrap(a: float) -> float:
@@ -146,8 +182,9 @@ def _wrist_solutions(R_w: Mat3, q3_seed: float) -> list[tuple[float, float, floa
     return out
 
 
-def inverse(p_base_tip: Vec, R_base_tip: Mat3, arm: ArmParams = NOMINAL.arm,
-            q_seed: Vec | None = None) -> IKResult:
+def inverse(
+    p_base_tip: Vec, R_base_tip: Mat3, arm: ArmParams = NOMINAL.arm, q_seed: Vec | None = None
+) -> IKResult:
     """Joint angles that put the tip at ``p_base_tip`` with orientation ``R_base_tip``.
 
     Follows seed 002 eq. (3)-(10): the wrist point eq. (3); q0 eq. (4) (atan2(-x_w, y_w) for the
@@ -167,23 +204,31 @@ def inverse(p_base_tip: Vec, R_base_tip: Mat3, arm: ArmParams = NOMINAL.arm,
     lo, hi = np.asarray(lim.q_min_rad), np.asarray(lim.q_max_rad)
 
     p_w = p_base_tip - R_base_tip @ np.array([0.0, g.Lt_m, 0.0])  # eq. (3)
-    if math.hypot(p_w[0], p_w[1]) < 1e-9:
-        q0 = float(seed[0])
-    else:
-        q0 = math.atan2(-p_w[0], p_w[1])  # eq. (4)
+    # eq. (4); on the yaw axis itself q0 is free and keeps its seed
+    q0 = math.atan2(-p_w[0], p_w[1]) if math.hypot(p_w[0], p_w[1]) > 1e-9 else float(seed[0])
     R0 = rot("z", q0)
     p_w_arm = R0.T @ p_w  # eq. (5): y', z' in the plane of the arm
     y, z = float(p_w_arm[1]), float(p_w_arm[2])
 
     candidates: list[Vec] = []
     for q1_0, q2_0 in _planar_closed_form(y, z, arm):
-        x0 = np.array([_wrap(q1_0), _wrap(q2_0)])
-        if np.any(x0 < lo[1:3]) or np.any(x0 > hi[1:3]) or np.any(
-                np.abs(_planar_residual(x0, y, z, arm)) > IK_POSITION_TOLERANCE_M):
+        x0 = np.clip([_wrap(q1_0), _wrap(q2_0)], lo[1:3], hi[1:3])
+        if (
+            np.any(x0 < lo[1:3])
+            or np.any(x0 > hi[1:3])
+            or np.any(np.abs(_planar_residual(x0, y, z, arm)) > IK_POSITION_TOLERANCE_M)
+        ):
             # Outside the limits or the reach: the nearest point within the limits, by a bounded
             # minimisation of E_ref started from the clipped closed form.
-            sol = least_squares(_planar_residual, np.clip(x0, lo[1:3], hi[1:3]), args=(y, z, arm),
-                                bounds=(lo[1:3], hi[1:3]), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+            sol = least_squares(
+                _planar_residual,
+                np.clip(x0, lo[1:3], hi[1:3]),
+                args=(y, z, arm),
+                bounds=(lo[1:3], hi[1:3]),
+                xtol=1e-15,
+                ftol=1e-15,
+                gtol=1e-15,
+            )
             x0 = sol.x
         q1, q2 = (float(v) for v in x0)
         R_w = rot("x", q2).T @ R0.T @ R_base_tip  # eq. (8)
@@ -193,7 +238,7 @@ def inverse(p_base_tip: Vec, R_base_tip: Mat3, arm: ArmParams = NOMINAL.arm,
     def score(q: Vec) -> tuple[int, float]:
         """Valid solutions first, nearest the seed; otherwise the smallest miss."""
         err = float(np.linalg.norm(forward(q, arm).p_base_tip - p_base_tip))
-        if within_limits(q, arm) and err <= IK_POSITION_TOLERANCE_M:
+        if not limit_violations(q, arm) and err <= IK_POSITION_TOLERANCE_M:
             return (0, float(np.linalg.norm(q - seed)))
         return (1, err)
 
@@ -204,35 +249,144 @@ def inverse(p_base_tip: Vec, R_base_tip: Mat3, arm: ArmParams = NOMINAL.arm,
     reasons = limit_violations(best, arm)
     if residual > IK_POSITION_TOLERANCE_M:
         reach = math.hypot(y, z)
-        reasons.insert(0, f"the wrist point is {reach * 1000:.1f} mm from J1, outside the arm's "
-                       f"reach within the J1/J2 limits (tip misses by {residual * 1000:.2f} mm)")
+        reasons.insert(
+            0,
+            f"the wrist point is {reach * 1000:.1f} mm from J1, outside the arm's "
+            f"reach within the J1/J2 limits (tip misses by {residual * 1000:.2f} mm)",
+        )
     elif ang > IK_ORIENTATION_TOLERANCE_RAD:
         reasons.insert(0, f"the orientation cannot be reached (off by {math.degrees(ang):.2f} deg)")
-    return IKResult(joints_rad=best, residual_m=residual, orientation_residual_rad=ang,
-                    reachable=not reasons, reason="; ".join(reasons))
+    return IKResult(
+        joints_rad=best,
+        residual_m=residual,
+        orientation_residual_rad=ang,
+        reachable=not reasons,
+        reason="; ".join(reasons),
+    )
 
 
 # ------------------------------------------------------------------------------------------ statics
+# The *_core functions take plain floats and use only ``math``: the plant compiles these very
+# functions with numba, so the simulation and the controllers share one statement of each equation.
+
+
+def slider_crank_core(q: float, r: float, a: float, offset: float) -> tuple[float, float]:
+    """Cylinder length d and drive Jacobian J_a = dd/dq of seed 002 eq. (11), Fig. 4.
+
+    The cylinder swings about a pivot at a from the joint and drives a crank of radius r at angle
+    q + offset: d = sqrt(r^2 + a^2 - 2 r a cos(q + offset)), J_a = r a sin(q + offset) / d.
+    """
+    phi = q + offset
+    d = math.sqrt(r * r + a * a - 2.0 * r * a * math.cos(phi))
+    return d, r * a * math.sin(phi) / d
+
+
+def gravity_core(
+    q1: float, q2: float, M1: float, Lg1: float, M2: float, L1: float, Lg2: float, lg2: float, g: float
+) -> tuple[float, float]:
+    """Holding torques of the arm's weight, seed 002 eq. (12)."""
+    return (M1 * Lg1 + M2 * L1) * g * math.cos(q1), M2 * g * (Lg2 * math.cos(q2) + lg2 * math.sin(q2))
+
+
+def compensation_core(
+    q1: float,
+    q2: float,
+    a: float,
+    b: float,
+    f_gs: float,
+    k_s: float,
+    r2: float,
+    a2: float,
+    off2: float,
+    d_n: float,
+) -> tuple[float, float]:
+    """Raising torques of the gas spring (J1) and the springs (J2), seed 002 eq. (13)."""
+    tau1 = a * b * math.cos(q1) * f_gs / math.sqrt(a * a + b * b + 2.0 * a * b * math.sin(q1))
+    phi = q2 + off2
+    d2 = math.sqrt(r2 * r2 + a2 * a2 - 2.0 * r2 * a2 * math.cos(phi))
+    return tau1, k_s * (r2 * a2 * math.sin(phi) / d2) * (d2 - d_n)
+
+
+def instrument_core(
+    q1: float,
+    q2: float,
+    q3: float,
+    q4: float,
+    m: float,
+    Ltg: float,
+    L1: float,
+    L2: float,
+    l2: float,
+    g: float,
+) -> tuple[float, float, float, float]:
+    """Holding torques of the mounted instrument on J1..J4, seed 002 eq. (19)."""
+    S2, C2, S3, C3, S4, C4 = (
+        math.sin(q2),
+        math.cos(q2),
+        math.sin(q3),
+        math.cos(q3),
+        math.sin(q4),
+        math.cos(q4),
+    )
+    mg = m * g
+    return (
+        mg * L1 * math.cos(q1),
+        mg * (L2 * C2 + l2 * S2 + Ltg * (C2 * C4 - S2 * C3 * S4)),
+        -mg * Ltg * C2 * S3 * S4,
+        mg * Ltg * (-S2 * S4 + C2 * C3 * C4),
+    )
+
+
+def yaw_inertia_core(
+    q1: float,
+    q2: float,
+    I0z: float,
+    I1y: float,
+    I1z: float,
+    I1yz: float,
+    I2y: float,
+    I2z: float,
+    I2yz: float,
+) -> float:
+    """Yaw inertia of seed 002 eq. (26) in the form Table 2 was fitted in (see :func:`yaw_inertia`)."""
+    s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
+    return (
+        I0z
+        + I1y * s1 * s1
+        + I1z * c1 * c1
+        - 2.0 * I1yz * s1 * c1
+        + I2y * s2 * s2
+        + I2z * c2 * c2
+        - 2.0 * I2yz * s2 * c2
+    )
+
+
 def cylinder_length(q: float, drive: SliderCrank) -> float:
     """Length d of a slider-crank cylinder at joint angle q (seed 002 Fig. 4)."""
-    phi = q + drive.offset_rad
-    return math.sqrt(drive.r_m**2 + drive.a_m**2 - 2.0 * drive.r_m * drive.a_m * math.cos(phi))
+    return slider_crank_core(q, drive.r_m, drive.a_m, drive.offset_rad)[0]
 
 
 def drive_jacobian(q: float, drive: SliderCrank) -> float:
-    """J_a of seed 002 eq. (11): tau = J_a f, J_a = dd/dq = r a sin(q + offset) / d, in metres."""
-    phi = q + drive.offset_rad
-    return drive.r_m * drive.a_m * math.sin(phi) / cylinder_length(q, drive)
+    """J_a of seed 002 eq. (11): tau = J_a f, J_a = dd/dq, in metres."""
+    return slider_crank_core(q, drive.r_m, drive.a_m, drive.offset_rad)[1]
 
 
 def gravity_torque(q: Vec, arm: ArmParams = NOMINAL.arm) -> Vec:
     """Holding torques [tau_g1, tau_g2] of the arm's own weight, seed 002 eq. (12), N m."""
-    m, g = arm.masses, arm.masses.g_m_per_s2
-    c1, c2, s2 = math.cos(q[1]), math.cos(q[2]), math.sin(q[2])
-    return np.array([
-        (m.M1_kg * m.Lg1_m + m.M2_kg * arm.geometry.L1_m) * g * c1,
-        m.M2_kg * g * (m.Lg2_m * c2 + m.lg2_m * s2),
-    ])
+    m = arm.masses
+    return np.array(
+        gravity_core(
+            float(q[1]),
+            float(q[2]),
+            m.M1_kg,
+            m.Lg1_m,
+            m.M2_kg,
+            arm.geometry.L1_m,
+            m.Lg2_m,
+            m.lg2_m,
+            m.g_m_per_s2,
+        )
+    )
 
 
 def compensation_torque(q: Vec, arm: ArmParams = NOMINAL.arm) -> Vec:
@@ -241,32 +395,43 @@ def compensation_torque(q: Vec, arm: ArmParams = NOMINAL.arm) -> Vec:
     tau_gc1 = a b C1 f_gs / sqrt(a^2 + b^2 + 2 a b S1),  tau_gc2 = k_s J_a2 (d2 - d_n).
     Positive raises the arm, so the holding torque left to the actuators is tau_g - tau_gc.
     """
-    gc = arm.gravity_compensation
-    s1, c1 = math.sin(q[1]), math.cos(q[1])
-    a, b = gc.a_m, gc.b_m
-    tau1 = a * b * c1 * gc.f_gs_n / math.sqrt(a * a + b * b + 2.0 * a * b * s1)
-    d2 = cylinder_length(float(q[2]), arm.drives.J2)
-    tau2 = gc.k_s_n_per_m * drive_jacobian(float(q[2]), arm.drives.J2) * (d2 - gc.d_n_m)
-    return np.array([tau1, tau2])
+    gc, d2 = arm.gravity_compensation, arm.drives.J2
+    return np.array(
+        compensation_core(
+            float(q[1]),
+            float(q[2]),
+            gc.a_m,
+            gc.b_m,
+            gc.f_gs_n,
+            gc.k_s_n_per_m,
+            d2.r_m,
+            d2.a_m,
+            d2.offset_rad,
+            gc.d_n_m,
+        )
+    )
 
 
 def instrument_torque(q: Vec, arm: ArmParams = NOMINAL.arm) -> Vec:
     """Holding torques [tau_1..tau_4] of the mounted instrument, seed 002 eq. (19), N m."""
-    inst, g = arm.instrument, arm.masses.g_m_per_s2
-    geo = arm.geometry
-    S = np.sin(q)
-    C = np.cos(q)
-    mg, Ltg = inst.m_kg * g, inst.Ltg_m
-    return mg * np.array([
-        geo.L1_m * C[1],
-        geo.L2_m * C[2] + geo.l2_m * S[2] + Ltg * (C[2] * C[4] - S[2] * C[3] * S[4]),
-        -Ltg * C[2] * S[3] * S[4],
-        Ltg * (-S[2] * S[3] + C[2] * C[3] * C[4]),
-    ])
+    inst, geo = arm.instrument, arm.geometry
+    return np.array(
+        instrument_core(
+            float(q[1]),
+            float(q[2]),
+            float(q[3]),
+            float(q[4]),
+            inst.m_kg,
+            inst.Ltg_m,
+            geo.L1_m,
+            geo.L2_m,
+            geo.l2_m,
+            arm.masses.g_m_per_s2,
+        )
+    )
 
 
-def gravity_feedforward(q: Vec, arm: ArmParams = NOMINAL.arm, with_instrument: bool = True
-                        ) -> Vec:
+def gravity_feedforward(q: Vec, arm: ArmParams = NOMINAL.arm, with_instrument: bool = True) -> Vec:
     """Feedforward holding torques for J0..J5, seed 002 eq. (18) plus eq. (19), N m.
 
     Eq. (18) writes tau_ga = tau_g + tau_gc with tau_gc counted as a load; with the spring torque of
@@ -288,7 +453,10 @@ def yaw_inertia(q1: float, q2: float, arm: ArmParams = NOMINAL.arm) -> float:
     Table 2 was fitted in (the mass terms of the first line of eq. (26) folded into I1z, I2z; its
     "I1z C2^2" is read as I2z C2^2).
     """
-    return float(yaw_inertia_regressor(q1, q2) @ yaw_inertia_vector(arm))
+    y = arm.yaw_inertia
+    return yaw_inertia_core(
+        q1, q2, y.I0z_kg_m2, y.I1y_kg_m2, y.I1z_kg_m2, y.I1yz_kg_m2, y.I2y_kg_m2, y.I2z_kg_m2, y.I2yz_kg_m2
+    )
 
 
 def yaw_inertia_regressor(q1: float, q2: float) -> Vec:
@@ -299,5 +467,6 @@ def yaw_inertia_regressor(q1: float, q2: float) -> Vec:
 
 def yaw_inertia_vector(arm: ArmParams = NOMINAL.arm) -> Vec:
     y = arm.yaw_inertia
-    return np.array([y.I0z_kg_m2, y.I1y_kg_m2, y.I1z_kg_m2, y.I1yz_kg_m2, y.I2y_kg_m2,
-                     y.I2z_kg_m2, y.I2yz_kg_m2])
+    return np.array(
+        [y.I0z_kg_m2, y.I1y_kg_m2, y.I1z_kg_m2, y.I1yz_kg_m2, y.I2y_kg_m2, y.I2z_kg_m2, y.I2yz_kg_m2]
+    )

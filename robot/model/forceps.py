@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-
 from pneuma.robot.errors import SingularConfigurationError
 from pneuma.robot.model.params import NOMINAL, ForcepsParams
 
@@ -60,8 +59,12 @@ def tau_q_from_tau_phi(tau_phi_nm: Vec) -> Vec:
     return np.asarray(J_LINK_INV_T @ np.asarray(tau_phi_nm, dtype=np.float64))
 
 
-def friction_torque(phi_dot_rad_s: Vec, q1_rad: float, p: ForcepsParams = NOMINAL.forceps,
-                    velocity_deadband_rad_s: float = 0.0) -> Vec:
+def friction_torque(
+    phi_dot_rad_s: Vec,
+    q1_rad: float,
+    p: ForcepsParams = NOMINAL.forceps,
+    velocity_deadband_rad_s: float = 0.0,
+) -> Vec:
     """Joint dynamics Z of seed 000 eq. (4) with the Table 1 parameters, N m.
 
     Z_1 = C_1 phi1' + D_1 sgn(phi1');  Z_g = C_g phi_g' + D_g sgn(phi_g') exp(2 mu |q1|) for both
@@ -85,25 +88,33 @@ y_f = -x_t, z_f = z_t. The first joint turns about +x_t, the second about the be
 """
 
 
-def tip_position(q: Vec, p: ForcepsParams = NOMINAL.forceps) -> Vec:
-    """Tip of the gripper relative to the first joint, in the forceps frame, metres.
+def tip_core(q1: float, q2: float, l1: float, l2: float) -> tuple[float, float, float]:
+    """Tip of the gripper relative to the first joint, in the forceps frame (plain floats).
 
-    p = R1(q1) ([l1 0 0]' + Rz(q2) [l2 0 0]') = [(l1 + l2 c2) c1, l2 s2, (l1 + l2 c2) s1],
-    the 2-DOF serial link of seed 000 eq. (8) (l1 the first joint, l2 the finger).
+    p = R1(q1) ([l1 0 0]' + Rz(q2) [l2 0 0]') = [(l1 + l2 c2) c1, l2 s2, (l1 + l2 c2) s1]: the 2-DOF
+    serial link of seed 000 eq. (8), l1 the first joint, l2 the finger. Compiled by the plant.
     """
-    c1, s1, c2, s2 = math.cos(q[0]), math.sin(q[0]), math.cos(q[1]), math.sin(q[1])
-    r = p.l1_m + p.l2_m * c2
-    return np.array([r * c1, p.l2_m * s2, r * s1])
+    r = l1 + l2 * math.cos(q2)
+    return r * math.cos(q1), l2 * math.sin(q2), r * math.sin(q1)
+
+
+def tip_jacobian_core(
+    q1: float, q2: float, l1: float, l2: float
+) -> tuple[float, float, float, float, float, float]:
+    """J_a = d tip / d(q1, q2) row by row: (J11, J12, J21, J22, J31, J32). Compiled by the plant."""
+    c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
+    r = l1 + l2 * c2
+    return -r * s1, -l2 * s2 * c1, 0.0, l2 * c2, r * c1, -l2 * s2 * s1
+
+
+def tip_position(q: Vec, p: ForcepsParams = NOMINAL.forceps) -> Vec:
+    """Tip of the gripper relative to the first joint, in the forceps frame, metres (:func:`tip_core`)."""
+    return np.array(tip_core(float(q[0]), float(q[1]), p.l1_m, p.l2_m))
 
 
 def tip_jacobian(q: Vec, p: ForcepsParams = NOMINAL.forceps) -> Vec:
     """J_a = d tip_position / d(q1, q2), shape (3, 2): the Jacobian of seed 000 eq. (8)."""
-    c1, s1, c2, s2 = math.cos(q[0]), math.sin(q[0]), math.cos(q[1]), math.sin(q[1])
-    r = p.l1_m + p.l2_m * c2
-    l2 = p.l2_m
-    return np.array([[-r * s1, -l2 * s2 * c1],
-                     [0.0, l2 * c2],
-                     [r * c1, -l2 * s2 * s1]])
+    return np.array(tip_jacobian_core(float(q[0]), float(q[1]), p.l1_m, p.l2_m)).reshape(3, 2)
 
 
 @dataclass(frozen=True)
@@ -151,9 +162,11 @@ def tip_force(q: Vec, tau_q_ext_nm: Vec, p: ForcepsParams = NOMINAL.forceps) -> 
         lever = float(np.linalg.norm(a))
         if lever < p.singular_tolerance_m:
             valid[k] = False
-            singular.append(f"{_AXES[k]}: lever {lever * 1000:.3f} mm below "
-                            f"{p.singular_tolerance_m * 1000:.2f} mm at q1 = "
-                            f"{math.degrees(q[0]):.1f} deg, q2 = {math.degrees(q[1]):.1f} deg")
+            singular.append(
+                f"{_AXES[k]}: lever {lever * 1000:.3f} mm below "
+                f"{p.singular_tolerance_m * 1000:.2f} mm at q1 = "
+                f"{math.degrees(q[0]):.1f} deg, q2 = {math.degrees(q[1]):.1f} deg"
+            )
             continue
         force[k] = float(a @ tau) / lever**2
     return TipForce(force_n=force, valid=valid, singular=tuple(singular))

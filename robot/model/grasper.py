@@ -19,8 +19,7 @@ def handle_angle(x_m_m: float, p: MasterHandleParams = NOMINAL.grasper.master) -
     return math.atan((p.x_o_m + x_m_m) / p.L_m)
 
 
-def bellows_displacement(phi_m_rad: float, p: MasterHandleParams = NOMINAL.grasper.master
-                         ) -> float:
+def bellows_displacement(phi_m_rad: float, p: MasterHandleParams = NOMINAL.grasper.master) -> float:
     """Inverse of eq. (1): x_m = L tan phi_m - x_o."""
     return p.L_m * math.tan(phi_m_rad) - p.x_o_m
 
@@ -30,14 +29,14 @@ def J_m(x_m_m: float, p: MasterHandleParams = NOMINAL.grasper.master) -> float:
     return (1.0 + (p.x_o_m + x_m_m) ** 2 / p.L_m**2) * p.L_m
 
 
-def handle_torque(x_m_m: float, F_b_n: float, p: MasterHandleParams = NOMINAL.grasper.master
-                  ) -> float:
+def handle_torque(x_m_m: float, F_b_n: float, p: MasterHandleParams = NOMINAL.grasper.master) -> float:
     """Handle torque from the bellows force, seed 001 eq. (2): tau_m = J_m F_b, N m."""
     return J_m(x_m_m, p) * F_b_n
 
 
-def bellows_force_for_torque(x_m_m: float, tau_m_nm: float,
-                             p: MasterHandleParams = NOMINAL.grasper.master) -> float:
+def bellows_force_for_torque(
+    x_m_m: float, tau_m_nm: float, p: MasterHandleParams = NOMINAL.grasper.master
+) -> float:
     """Bellows force that displays ``tau_m_nm`` on the handle (eq. (2) solved for F_b), N."""
     return tau_m_nm / J_m(x_m_m, p)
 
@@ -56,8 +55,10 @@ def piston_position(phi_s_rad: float, p: SlaveGripperParams = NOMINAL.grasper.sl
 def gripper_angle(x_s_m: float, p: SlaveGripperParams = NOMINAL.grasper.slave) -> float:
     """Inverse of eq. (3): phi_s = phi_max - asin(x_s / r). Raises outside |x_s| <= r."""
     if abs(x_s_m) > p.r_m:
-        raise ModelError(f"piston position {x_s_m * 1000:.3f} mm is beyond the crank radius "
-                         f"{p.r_m * 1000:.2f} mm; valid: |x_s| <= r")
+        raise ModelError(
+            f"piston position {x_s_m * 1000:.3f} mm is beyond the crank radius "
+            f"{p.r_m * 1000:.2f} mm; valid: |x_s| <= r"
+        )
     return p.phi_max_rad - math.asin(x_s_m / p.r_m)
 
 
@@ -67,8 +68,10 @@ def J_s(x_s_m: float, p: SlaveGripperParams = NOMINAL.grasper.slave) -> float:
     Singular (zero) at x_s = +/- r, where the crank is straight; raises beyond it.
     """
     if abs(x_s_m) > p.r_m:
-        raise ModelError(f"piston position {x_s_m * 1000:.3f} mm is beyond the crank radius "
-                         f"{p.r_m * 1000:.2f} mm; valid: |x_s| <= r")
+        raise ModelError(
+            f"piston position {x_s_m * 1000:.3f} mm is beyond the crank radius "
+            f"{p.r_m * 1000:.2f} mm; valid: |x_s| <= r"
+        )
     return math.sqrt(p.r_m**2 - x_s_m**2)
 
 

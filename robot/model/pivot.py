@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-
 from pneuma.robot.model import arm as arm_model
 from pneuma.robot.model.params import NOMINAL, PivotParams, RobotParams
 from pneuma.robot.model.rotations import Mat3, rot_seq
@@ -80,21 +79,27 @@ def default_rcm(params: RobotParams = NOMINAL) -> Vec:
 def pivot_limit_violations(pivot: PivotPose, limits: PivotParams = NOMINAL.pivot) -> list[str]:
     """Which pivot limits a pose breaks, each with the valid range; empty when it is allowed."""
     out = []
-    checks = (("yaw", pivot.yaw_rad, limits.yaw_range_rad, True),
-              ("pitch", pivot.pitch_rad, limits.pitch_range_rad, True),
-              ("depth", pivot.depth_m, limits.depth_range_m, False),
-              ("roll", pivot.roll_rad, limits.roll_range_rad, True))
+    checks = (
+        ("yaw", pivot.yaw_rad, limits.yaw_range_rad, True),
+        ("pitch", pivot.pitch_rad, limits.pitch_range_rad, True),
+        ("depth", pivot.depth_m, limits.depth_range_m, False),
+        ("roll", pivot.roll_rad, limits.roll_range_rad, True),
+    )
     for name, v, (lo, hi), angle in checks:
         if not (lo <= v <= hi):
             if angle:
-                out.append(f"{name} {math.degrees(v):.2f} deg outside [{math.degrees(lo):.1f}, "
-                           f"{math.degrees(hi):.1f}] deg")
+                out.append(
+                    f"{name} {math.degrees(v):.2f} deg outside [{math.degrees(lo):.1f}, "
+                    f"{math.degrees(hi):.1f}] deg"
+                )
             else:
                 out.append(f"{name} {v * 1000:.1f} mm outside [{lo * 1000:.0f}, {hi * 1000:.0f}] mm")
     cone = cone_angle_rad(pivot)
     if cone > limits.cone_half_angle_rad:
-        out.append(f"shaft {math.degrees(cone):.1f} deg from the pivot axis, beyond the "
-                   f"{math.degrees(limits.cone_half_angle_rad):.1f} deg cone")
+        out.append(
+            f"shaft {math.degrees(cone):.1f} deg from the pivot axis, beyond the "
+            f"{math.degrees(limits.cone_half_angle_rad):.1f} deg cone"
+        )
     return out
 
 
@@ -123,8 +128,9 @@ class PivotSolution:
         return "; ".join([*self.violations, *([self.ik.reason] if self.ik.reason else [])])
 
 
-def solve(p_base_rcm: Vec, pivot: PivotPose, params: RobotParams = NOMINAL,
-          q_seed: Vec | None = None) -> PivotSolution:
+def solve(
+    p_base_rcm: Vec, pivot: PivotPose, params: RobotParams = NOMINAL, q_seed: Vec | None = None
+) -> PivotSolution:
     """Arm joints for a pivot pose about the RCM: eq. (14)-(17), then the inverse kinematics."""
     p_tip, R_tip = tip_pose(p_base_rcm, pivot)
     ik = arm_model.inverse(p_tip, R_tip, params.arm, q_seed=q_seed)

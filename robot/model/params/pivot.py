@@ -1,0 +1,36 @@
+"""Parameters of the virtual RCM and its allowed motion (seed 002 section 2.3)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pneuma.robot.model._param import SEED_ARM, param
+from pneuma.robot.model.params._common import _DEG, _deg
+
+
+@dataclass(frozen=True)
+class PivotParams:
+    """The virtual RCM (seed 002 section 2.3, eq. (14)-(17)) and its allowed motion."""
+
+    nominal_joints_rad: tuple[float, ...] = param(
+        _deg(0, -60, 30, 0, -30, 0),
+        "not given: upper arm lowered 60 deg, forearm raised 30 deg, wrist pitched down so the shaft is "
+        f"horizontal along +y, the zero pivot of {SEED_ARM} eq. (33)-(35)",
+    )
+    nominal_depth_m: float = param(0.10, "not given: 100 mm of the shaft inside the trocar")
+    yaw_range_rad: tuple[float, ...] = param(
+        _deg(-30, 30), f"not given: twice the 15 deg of {SEED_ARM} eq. (33)"
+    )
+    pitch_range_rad: tuple[float, ...] = param(
+        _deg(-25, 25), "not given: the arm's reach below the trocar bounds pitch to +/-25 deg"
+    )
+    depth_range_m: tuple[float, ...] = param(
+        (0.045, 0.18),
+        "45 mm minimum from the RCM, as the dVRK requires before Cartesian motion; "
+        "180 mm maximum insertion, within the arm's reach at every pivot in the cone",
+    )
+    roll_range_rad: tuple[float, ...] = param(_deg(-90, 90), "not given: J5 range with margin")
+    cone_half_angle_rad: float = param(
+        35 * _DEG,
+        "not given: the shaft's angle from the nominal axis, a little wider than the yaw/pitch box corners",
+    )

@@ -1,0 +1,394 @@
+"""The compiled plant step: valves, chambers and mechanics of all eleven actuators.
+
+Physics (each cited where it is used):
+- valve spool: second-order lag of ``spool_natural_hz`` (pneumatics.ValveParams);
+- orifice flow: ISO 6358 with sonic conductance C and critical ratio b, choked below b, subsonic
+  above, and a laminar (linear) region near equal pressures so the flow is smooth;
+- chamber pressure: dp/dt = n R T / V (m_in - m_out) - n p dV/dt / V (Richer and Hurmuzlu; seed 001
+  eq. (6)-(7) is its isothermal linearisation), integrated by a linearised trapezoidal step in p
+  (A-stable, second order): a stiff small chamber neither limits the step nor biases the settled
+  pressure, where explicit RK4 past its stable step settles smoothly on a wrong one;
+- mechanics: one DOF per actuator, symplectic Euler, viscous friction implicit and Coulomb with
+  static breakaway as a velocity-level constraint, so friction can stop but never push.
+
+The configuration-dependent terms call the model's own ``*_core`` equations, compiled here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+from pneuma.robot.model import arm as _arm
+from pneuma.robot.model import forceps as _forceps
+from pneuma.sim.layout import (
+    CRANK,
+    G_B,
+    G_BELLOWS_K_NOMINAL,
+    G_DN,
+    G_FGS,
+    G_FL1,
+    G_FL2,
+    G_GCA,
+    G_GCB,
+    G_GJIG_C,
+    G_GJIG_K,
+    G_GJIG_ON,
+    G_GJIG_Q3,
+    G_GRAV,
+    G_HAND_C,
+    G_HAND_K,
+    G_HAND_M,
+    G_HAND_ON,
+    G_I0Z,
+    G_I1Y,
+    G_I1YZ,
+    G_I1Z,
+    G_I2Y,
+    G_I2YZ,
+    G_I2Z,
+    G_J2A,
+    G_J2OFF,
+    G_J2R,
+    G_JIG_C,
+    G_JIG_K,
+    G_JIG_NX,
+    G_JIG_NY,
+    G_JIG_NZ,
+    G_JIG_OFF,
+    G_JIG_ON,
+    G_KS,
+    G_L1,
+    G_L2,
+    G_LEAK,
+    G_LG1,
+    G_LG2,
+    G_LLG2,
+    G_LTG,
+    G_M1,
+    G_M2,
+    G_MI,
+    G_MU,
+    G_N,
+    G_OBJ_C,
+    G_OBJ_K,
+    G_OBJ_ON,
+    G_OBJ_X,
+    G_PATM,
+    G_R,
+    G_RHO0,
+    G_RLAM,
+    G_SLAVE_R,
+    G_SMALL_L2,
+    G_T,
+    G_VENT,
+    G_WN,
+    G_ZETA,
+    K_AA,
+    K_AB,
+    K_C,
+    K_CA,
+    K_CAPSTAN,
+    K_COFF,
+    K_COULOMB,
+    K_CR,
+    K_DREF,
+    K_HASB,
+    K_INERTIA,
+    K_KIND,
+    K_LIN,
+    K_PMAX,
+    K_PMIN,
+    K_PS,
+    K_SPRING,
+    K_STATIC,
+    K_STROKE,
+    K_VDA,
+    K_VDB,
+    K_VISC,
+    K_YOFF,
+    MASTER,
+    N_ACT,
+    SLAVE,
+)
+
+_jit = numba.njit(cache=True, fastmath=False, error_model="numpy")
+
+slider_crank = _jit(_arm.slider_crank_core)
+gravity = _jit(_arm.gravity_core)
+compensation = _jit(_arm.compensation_core)
+instrument = _jit(_arm.instrument_core)
+yaw_inertia = _jit(_arm.yaw_inertia_core)
+forceps_tip = _jit(_forceps.tip_core)
+forceps_jacobian = _jit(_forceps.tip_jacobian_core)
+
+# Rows of the state array S (shape (6, N_ACT))
+POS, VEL, PA, PB, SPOOL, SPOOL_V = range(6)
+# Entries of the truth output
+(T_JIG_FX, T_JIG_FY, T_JIG_FZ, T_GRASP_F, T_SLAVE_TAU, T_HAND_F) = range(6)
+N_TRUTH = 6
+
+
+@_jit
+def orifice(
+    C: float, b: float, r_lam: float, rho0: float, p_up: float, p_dn: float
+) -> tuple[float, float, float]:
+    """ISO 6358 mass flow from p_up to p_dn (p_up >= p_dn) and its partial derivatives.
+
+    Returns (m_dot, d m_dot / d p_dn, d m_dot / d p_up), kg/s and kg/(s Pa).
+    """
+    k = C * rho0
+    r = p_dn / p_up
+    if r <= b:
+        return k * p_up, 0.0, k
+    if r < r_lam:
+        x = (r - b) / (1.0 - b)
+        phi = math.sqrt(1.0 - x * x)
+        dphi = -x / ((1.0 - b) * phi)
+    else:
+        # Laminar region: linear in (1 - r) from the subsonic value at r_lam down to zero at r = 1.
+        x = (r_lam - b) / (1.0 - b)
+        phi_l = math.sqrt(1.0 - x * x)
+        phi = phi_l * (1.0 - r) / (1.0 - r_lam)
+        dphi = -phi_l / (1.0 - r_lam)
+    m = k * p_up * phi
+    return m, k * dphi, k * (phi - r * dphi)
+
+
+@_jit
+def port_flow(
+    C: float, b: float, r_lam: float, rho0: float, p_src: float, p_ch: float
+) -> tuple[float, float]:
+    """Net mass flow into a chamber at p_ch through an orifice from p_src, and d/dp_ch."""
+    if C <= 0.0:
+        return 0.0, 0.0
+    if p_src >= p_ch:
+        m, d_dn, _ = orifice(C, b, r_lam, rho0, p_src, p_ch)
+        return m, d_dn
+    m, _, d_up = orifice(C, b, r_lam, rho0, p_ch, p_src)
+    return -m, -d_up
+
+
+@_jit
+def chamber_update(
+    p: float, V: float, dV: float, m_net: float, dm_dp: float, nRT: float, n: float, dt: float
+) -> float:
+    """One step of dp/dt = n R T / V m_net - n p dV / V: trapezoidal, linearised in p.
+
+    p+ = p + dt f / (1 - dt/2 df/dp), with df/dp <= 0 kept (the flow's own stiffness); its fixed
+    point is f = 0 whatever the step, so the settled pressure carries no step-size bias.
+    """
+    f = nRT / V * m_net - n * p * dV / V
+    dfdp = nRT / V * dm_dp - n * dV / V
+    if dfdp > 0.0:
+        dfdp = 0.0
+    return p + dt * f / (1.0 - 0.5 * dt * dfdp)
+
+
+@_jit
+def transmission(P: NDArray[np.float64], i: int, pos: float) -> tuple[float, float]:
+    """Actuator displacement y (m, or rad for a vane) and dy/dpos for actuator i."""
+    if P[i, K_KIND] == CRANK:
+        d, J = slider_crank(pos, P[i, K_CR], P[i, K_CA], P[i, K_COFF])
+        return d - P[i, K_DREF], J
+    return P[i, K_YOFF] + P[i, K_LIN] * pos, P[i, K_LIN]
+
+
+@_jit
+def integrate(
+    S: NDArray[np.float64],
+    P: NDArray[np.float64],
+    G: NDArray[np.float64],
+    u_spool: NDArray[np.float64],
+    ext: NDArray[np.float64],
+    hand_ref: float,
+    n_steps: int,
+    dt: float,
+    truth: NDArray[np.float64],
+) -> None:
+    """Advance the state S by ``n_steps`` steps of ``dt`` seconds with spool commands ``u_spool``
+    (-1..1, already delayed), external generalised forces ``ext`` and the hand's reference."""
+    patm, nRT, n = G[G_PATM], G[G_N] * G[G_R] * G[G_T], G[G_N]
+    b, r_lam, leak, rho0 = G[G_B], G[G_RLAM], G[G_LEAK], G[G_RHO0]
+    wn, zeta = G[G_WN], G[G_ZETA]
+    vent = G[G_VENT] > 0.0
+    force = np.zeros(N_ACT)
+    inertia = np.zeros(N_ACT)
+    for _ in range(n_steps):
+        pos = S[0]
+        vel = S[1]
+        # ---------------------------------------------------------------- valve spools
+        for i in range(N_ACT):
+            acc = wn * wn * (u_spool[i] - S[4, i]) - 2.0 * zeta * wn * S[5, i]
+            S[5, i] += dt * acc
+            S[4, i] += dt * S[5, i]
+            if S[4, i] > 1.0:
+                S[4, i], S[5, i] = 1.0, 0.0
+            elif S[4, i] < -1.0:
+                S[4, i], S[5, i] = -1.0, 0.0
+        # ---------------------------------------------------------------- forces
+        for i in range(N_ACT):
+            _, J = transmission(P, i, pos[i])
+            f_rod = P[i, K_AA] * (S[2, i] - patm) - P[i, K_AB] * (S[3, i] - patm) * P[i, K_HASB]
+            force[i] = J * f_rod + ext[i] - P[i, K_SPRING] * pos[i]
+            inertia[i] = P[i, K_INERTIA]
+        # arm: gravity (eq. (12)), compensation (eq. (13)), instrument (eq. (19)), yaw inertia (26)
+        tg1, tg2 = gravity(
+            pos[1], pos[2], G[G_M1], G[G_LG1], G[G_M2], G[G_L1], G[G_LG2], G[G_LLG2], G[G_GRAV]
+        )
+        tc1, tc2 = compensation(
+            pos[1], pos[2], G[G_GCA], G[G_GCB], G[G_FGS], G[G_KS], G[G_J2R], G[G_J2A], G[G_J2OFF], G[G_DN]
+        )
+        te1, te2, te3, te4 = instrument(
+            pos[1], pos[2], pos[3], pos[4], G[G_MI], G[G_LTG], G[G_L1], G[G_L2], G[G_SMALL_L2], G[G_GRAV]
+        )
+        force[1] += tc1 - tg1 - te1
+        force[2] += tc2 - tg2 - te2
+        force[3] -= te3
+        force[4] -= te4
+        inertia[0] = yaw_inertia(
+            pos[1], pos[2], G[G_I0Z], G[G_I1Y], G[G_I1Z], G[G_I1YZ], G[G_I2Y], G[G_I2Z], G[G_I2YZ]
+        )
+        # forceps: motion angles from the mechanical ones, q = J_link phi (seed 000 eq. (1))
+        q1 = pos[6]
+        q2 = 0.5 * (pos[7] + pos[8])
+        q3 = pos[7] - pos[8]
+        tq1 = tq2 = tq3 = 0.0
+        truth[0] = truth[1] = truth[2] = truth[3] = 0.0
+        if G[G_JIG_ON] > 0.0:
+            tx, ty, tz = forceps_tip(q1, q2, G[G_FL1], G[G_FL2])
+            nx, ny, nz = G[G_JIG_NX], G[G_JIG_NY], G[G_JIG_NZ]
+            depth = nx * tx + ny * ty + nz * tz - G[G_JIG_OFF]
+            if depth > 0.0:
+                j11, j12, j21, j22, j31, j32 = forceps_jacobian(q1, q2, G[G_FL1], G[G_FL2])
+                qd1 = vel[6]
+                qd2 = 0.5 * (vel[7] + vel[8])
+                rate = (
+                    nx * (j11 * qd1 + j12 * qd2) + ny * (j21 * qd1 + j22 * qd2) + nz * (j31 * qd1 + j32 * qd2)
+                )
+                fn = G[G_JIG_K] * depth + G[G_JIG_C] * rate
+                if fn < 0.0:
+                    fn = 0.0
+                fx, fy, fz = -fn * nx, -fn * ny, -fn * nz  # the jig pushes the tip back out
+                truth[0], truth[1], truth[2] = fx, fy, fz
+                tq1 += j11 * fx + j21 * fy + j31 * fz  # tau_q = J_a^T f
+                tq2 += j12 * fx + j22 * fy + j32 * fz
+        if G[G_GJIG_ON] > 0.0 and q3 < G[G_GJIG_Q3]:
+            l2 = G[G_FL2]
+            fg = G[G_GJIG_K] * l2 * (G[G_GJIG_Q3] - q3) - G[G_GJIG_C] * l2 * (vel[7] - vel[8])
+            if fg < 0.0:
+                fg = 0.0
+            truth[3] = fg
+            tq3 += fg * l2  # the jig holds the jaws open: positive torque on the opening q3
+        # tau_phi = J_link^T tau_q
+        force[6] += tq1
+        force[7] += 0.5 * tq2 + tq3
+        force[8] += 0.5 * tq2 - tq3
+        # grasper: object between the fingers, tau_ext = K_o (x_s - x_contact), f = tau / J_s
+        truth[4] = 0.0
+        if G[G_OBJ_ON] > 0.0 and pos[SLAVE] > G[G_OBJ_X]:
+            r = G[G_SLAVE_R]
+            tau = G[G_OBJ_K] * (pos[SLAVE] - G[G_OBJ_X]) + G[G_OBJ_C] * vel[SLAVE]
+            if tau < 0.0:
+                tau = 0.0
+            truth[4] = tau
+            js = math.sqrt(max(r * r - pos[SLAVE] * pos[SLAVE], 1e-12))
+            force[SLAVE] -= tau / js
+        # master: the operator's hand about the grip reference (seed 001 Table 3)
+        truth[5] = 0.0
+        if G[G_HAND_ON] > 0.0:
+            fh = (
+                G[G_BELLOWS_K_NOMINAL] * hand_ref
+                + G[G_HAND_K] * (hand_ref - pos[MASTER])
+                - G[G_HAND_C] * vel[MASTER]
+            )
+            truth[5] = fh
+            force[MASTER] += fh
+            inertia[MASTER] += G[G_HAND_M]
+        # ---------------------------------------------------------------- mechanics
+        for i in range(N_ACT):
+            inert = inertia[i]
+            coul = P[i, K_COULOMB]
+            if P[i, K_CAPSTAN] > 0.0:
+                coul *= math.exp(2.0 * G[G_MU] * abs(q1))  # seed 000 eq. (4): Euler capstan factor
+            v_old = vel[i]
+            v = (v_old + dt * force[i] / inert) / (1.0 + dt * P[i, K_VISC] / inert)
+            dv_c = dt * coul / inert
+            if v_old == 0.0 and abs(force[i]) <= P[i, K_STATIC] * coul:
+                v = 0.0  # stuck: the load is below the breakaway friction
+            elif abs(v) <= dv_c:
+                v = 0.0  # friction stops the joint within this step
+            else:
+                v -= math.copysign(dv_c, v)
+            x = pos[i] + dt * v
+            if x < P[i, K_PMIN]:
+                x, v = P[i, K_PMIN], 0.0
+            elif x > P[i, K_PMAX]:
+                x, v = P[i, K_PMAX], 0.0
+            y0, _ = transmission(P, i, pos[i])
+            y1, _ = transmission(P, i, x)
+            dy = (y1 - y0) / dt
+            pos[i] = x
+            vel[i] = v
+            # ------------------------------------------------------------ chambers
+            s = S[4, i]
+            C = P[i, K_C]
+            ps = P[i, K_PS]
+            if vent:
+                # the dump valve: supply shut, both chambers open to exhaust
+                sup_a = sup_b = 0.0
+                exh_a = exh_b = C
+            else:
+                sup_a = exh_b = C * (max(s, 0.0) + leak)  # s > 0: supply -> A, B -> exhaust
+                sup_b = exh_a = C * (max(-s, 0.0) + leak)  # s < 0: supply -> B, A -> exhaust
+            Va = P[i, K_VDA] + P[i, K_AA] * y1
+            pa = S[2, i]
+            m1, d1 = port_flow(sup_a, b, r_lam, rho0, ps, pa)
+            m2, d2 = port_flow(exh_a, b, r_lam, rho0, patm, pa)
+            S[2, i] = chamber_update(pa, Va, P[i, K_AA] * dy, m1 + m2, d1 + d2, nRT, n, dt)
+            if P[i, K_HASB] > 0.0:
+                Vb = P[i, K_VDB] + P[i, K_AB] * (P[i, K_STROKE] - y1)
+                pb = S[3, i]
+                m1, d1 = port_flow(sup_b, b, r_lam, rho0, ps, pb)
+                m2, d2 = port_flow(exh_b, b, r_lam, rho0, patm, pb)
+                S[3, i] = chamber_update(pb, Vb, -P[i, K_AB] * dy, m1 + m2, d1 + d2, nRT, n, dt)
+
+
+@_jit
+def sample(
+    S: NDArray[np.float64],
+    lin: NDArray[np.float64],
+    atm: float,
+    normals: NDArray[np.float64],
+    sigma: NDArray[np.float64],
+    step: NDArray[np.float64],
+    quantised: NDArray[np.bool_],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    has_b: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:
+    """Sensor values from the state: true value + sigma * normal, clipped to range, quantised.
+
+    ``out`` layout: [q_arm (6) encoders, q_arm (6) pots, x_forceps (3), x_s, x_m, p_gauge (11 x 2)].
+    """
+    for k in range(6):
+        out[k] = S[0, k]
+        out[6 + k] = S[0, k]
+    for k in range(3):
+        out[12 + k] = S[0, 6 + k] * lin[6 + k]
+    out[15] = S[0, SLAVE]
+    out[16] = S[0, MASTER]
+    for k in range(N_ACT):
+        out[17 + 2 * k] = S[2, k] - atm
+        out[18 + 2 * k] = S[3, k] - atm
+    for k in range(out.shape[0]):
+        x = out[k] + sigma[k] * normals[k]
+        x = min(max(x, lo[k]), hi[k])
+        if quantised[k]:
+            x = np.round(x / step[k]) * step[k]
+        out[k] = x
+    for k in range(N_ACT):
+        out[18 + 2 * k] *= has_b[k]
