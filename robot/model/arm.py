@@ -319,7 +319,12 @@ def instrument_core(
     l2: float,
     g: float,
 ) -> tuple[float, float, float, float]:
-    """Holding torques of the mounted instrument on J1..J4, seed 002 eq. (19)."""
+    """Holding torques of the mounted instrument on J1..J4, seed 002 eq. (19).
+
+    The fourth row is printed L_tg (-S2 S3 + C2 C3 C4); the gradient of the instrument's potential
+    energy (its centre of gravity at wrist + R0 R2 R3 R4 [0 L_tg 0]') gives L_tg (-S2 S4 + C2 C3 C4),
+    which is used: the printed S3 is taken as a misprint of S4 (they agree at q3 = q4).
+    """
     S2, C2, S3, C3, S4, C4 = (
         math.sin(q2),
         math.cos(q2),

@@ -32,6 +32,7 @@ from pneuma.robot.model.params.arm import (
 )
 from pneuma.robot.model.params.dynamics import DynamicsParams
 from pneuma.robot.model.params.forceps import ForcepsParams
+from pneuma.robot.model.params.gains import GainParams
 from pneuma.robot.model.params.grasper import GrasperParams, MasterHandleParams, SlaveGripperParams
 from pneuma.robot.model.params.pivot import PivotParams
 from pneuma.robot.model.params.pneumatics import PneumaticParams
@@ -49,6 +50,7 @@ class RobotParams:
     pneumatics: PneumaticParams = group(PneumaticParams)
     dynamics: DynamicsParams = group(DynamicsParams)
     sensors: SensorParams = group(SensorParams)
+    gains: GainParams = group(GainParams)
 
 
 NOMINAL = RobotParams()
@@ -63,6 +65,7 @@ __all__ = [
     "ArmParams",
     "DynamicsParams",
     "ForcepsParams",
+    "GainParams",
     "GrasperParams",
     "GravityCompensation",
     "Instrument",

@@ -51,12 +51,14 @@ class ValveParams:
 
 @dataclass(frozen=True)
 class Cylinder:
-    """A double-acting cylinder: bore, rod, stroke and dead volume of each end."""
+    """A double-acting cylinder: bore, rod, stroke, dead volume of each end, and the viscous drag
+    of its seals at the rod (N s/m; the friction of the mechanism it drives is counted apart)."""
 
     bore_m: float
     rod_m: float
     stroke_m: float
     dead_volume_m3: float
+    seal_viscous_n_s_per_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -110,7 +112,9 @@ class ArmPneumatics:
 class ForcepsPneumatics:
     supply_gauge_pa: float = param(500e3, f"not given in {SEED_FORCEPS}; as {SEED_GRASPER}")
     cylinder: Cylinder = param(
-        Cylinder(0.010, 0.004, 0.015, 0.3e-6), f"{SEED_FORCEPS} 2.1: SMC CJX2B10-15, three of them"
+        Cylinder(0.010, 0.004, 0.015, 0.3e-6, 150.0),
+        f"{SEED_FORCEPS} 2.1: SMC CJX2B10-15, three of them; seal drag not given: 150 N s/m, "
+        "1.5 N at 10 mm/s, within the 1-3 N seal friction of a 10 mm bore",
     )
     tube: Tube = param(
         Tube(2.0, 0.0025, 0.006),

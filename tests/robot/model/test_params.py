@@ -67,13 +67,16 @@ def test_parameter_dataclasses_are_frozen(path, obj):
         setattr(obj, name, getattr(obj, name))
 
 
-def test_replace_gives_a_perturbed_copy_and_leaves_nominal_alone():
-    """dataclasses.replace makes a perturbed copy (the plant's use); NOMINAL is unchanged."""
-    geo = dataclasses.replace(NOMINAL.arm.geometry, L1_m=0.31)
-    perturbed = dataclasses.replace(NOMINAL, arm=dataclasses.replace(NOMINAL.arm, geometry=geo))
+def test_replace_gives_a_perturbed_copy_and_leaves_nominal_alone(nominal_params):
+    """dataclasses.replace makes a perturbed copy (the plant's use); the nominal set is unchanged
+    and equal to a freshly built RobotParams()."""
+    assert nominal_params is NOMINAL
+    geo = dataclasses.replace(nominal_params.arm.geometry, L1_m=0.31)
+    perturbed = dataclasses.replace(nominal_params, arm=dataclasses.replace(nominal_params.arm, geometry=geo))
     assert perturbed.arm.geometry.L1_m == 0.31
-    assert NOMINAL.arm.geometry.L1_m != 0.31
-    assert RobotParams() == NOMINAL
+    assert nominal_params.arm.geometry.L1_m != 0.31
+    assert perturbed != nominal_params
+    assert RobotParams() == nominal_params
 
 
 @pytest.mark.parametrize(

@@ -119,13 +119,15 @@ def test_cone_angle_is_angle_from_the_zero_pivot_axis():
         assert pivot.cone_angle_rad(PivotPose(yaw, pitch, 0.1)) == pytest.approx(expected, abs=1e-12)
 
 
-def test_default_rcm_is_nominal_tip_minus_nominal_depth_along_the_shaft():
+def test_default_rcm_is_nominal_tip_minus_nominal_depth_along_the_shaft(nominal_params):
     """default_rcm = P_t(nominal joints) - D_nominal * shaft axis, by the test's own eq. (1)-(2); at
     the nominal joints the shaft is horizontal along +y (the zero pivot)."""
-    g = NOMINAL.arm.geometry
-    tip, R, _, _ = arm_fk(PV.nominal_joints_rad, g.L1_m, g.L2_m, g.l2_m, g.Lt_m)
+    g, pv = nominal_params.arm.geometry, nominal_params.pivot
+    tip, R, _, _ = arm_fk(pv.nominal_joints_rad, g.L1_m, g.L2_m, g.l2_m, g.Lt_m)
     np.testing.assert_allclose(R[:, 1], [0.0, 1.0, 0.0], atol=1e-12)
-    np.testing.assert_allclose(pivot.default_rcm(), tip - PV.nominal_depth_m * R[:, 1], atol=1e-12)
+    expected = tip - pv.nominal_depth_m * R[:, 1]
+    np.testing.assert_allclose(pivot.default_rcm(nominal_params), expected, atol=1e-12)
+    np.testing.assert_allclose(pivot.default_rcm(), expected, atol=1e-12)
 
 
 def test_pivot_pose_array_round_trip_and_length_check():

@@ -23,6 +23,13 @@ URDF_DIGITS_TOL = 1e-8
 
 
 URDF_TEXT = build_urdf()
+TRIMESH_EPS = 1e-8
+"""yourdfpy's scene graph (trimesh) works to 1e-8: it skips a joint update whose matrix is within
+1e-8 of the current one, and when composing a path it drops every edge matrix within 1e-8 of the
+identity. So a joint turned by less than 1e-8 rad about a zero-offset origin reads back as 0.
+The configuration strategies below therefore draw angles that are 0 exactly or at least 1e-6 rad,
+and set_cfg goes through a far configuration first, so the 1e-9 comparisons test the URDF's
+structure and not trimesh's rounding."""
 
 
 def load_urdf() -> yourdfpy.URDF:
@@ -31,18 +38,22 @@ def load_urdf() -> yourdfpy.URDF:
 
 @pytest.fixture(scope="module")
 def urdf() -> yourdfpy.URDF:
-    """One loaded URDF for the static checks. The configuration tests load their own per example:
-    trimesh's scene graph skips a joint update whose matrix is within 1e-8 of the previous one, so
-    a reused model can lag a nearby configuration by up to 1e-8."""
     return load_urdf()
 
 
-arm_joints = st.tuples(*(st.floats(LIM.q_min_rad[i], LIM.q_max_rad[i], **finite) for i in range(6))).map(
-    np.array
-)
-forceps_angles = st.tuples(
-    st.floats(-1.5, 1.5, **finite), st.floats(-2.0, 2.0, **finite), st.floats(-2.0, 2.0, **finite)
-).map(np.array)
+def set_cfg(urdf: yourdfpy.URDF, cfg: np.ndarray) -> None:
+    """update_cfg that always takes effect (every joint moves by 1 rad, far beyond TRIMESH_EPS)."""
+    urdf.update_cfg(np.asarray(cfg) + 1.0)
+    urdf.update_cfg(np.asarray(cfg))
+
+
+def angle(lo: float, hi: float) -> st.SearchStrategy[float]:
+    """An angle in [lo, hi] that is 0 exactly or at least 1e-6 rad from it (see TRIMESH_EPS)."""
+    return st.floats(lo, hi, **finite).map(lambda v: 0.0 if abs(v) < 1e-6 else v)
+
+
+arm_joints = st.tuples(*(angle(LIM.q_min_rad[i], LIM.q_max_rad[i]) for i in range(6))).map(np.array)
+forceps_angles = st.tuples(angle(-1.5, 1.5), angle(-2.0, 2.0), angle(-2.0, 2.0)).map(np.array)
 
 
 def test_actuated_joints_in_order(urdf):
@@ -70,12 +81,11 @@ def test_timing_pulley_is_a_mimic_of_q1(urdf):
 
 
 @given(q=arm_joints, phi=forceps_angles)
-def test_tool_tip_transform_equals_forward_kinematics(q, phi):
+def test_tool_tip_transform_equals_forward_kinematics(urdf, q, phi):
     """For any arm joints (and any forceps angles, which must not move tool_tip), the URDF pose of
     tool_tip in base equals arm.forward(q) to 1e-9, and its +y axis is the shaft: the direction from
     the wrist (instrument origin) to the tip, Lt away."""
-    urdf = load_urdf()
-    urdf.update_cfg(np.concatenate([q, phi]))
+    set_cfg(urdf, np.concatenate([q, phi]))
     T = urdf.get_transform("tool_tip", "base")
     pose = arm.forward(q)
     np.testing.assert_allclose(T[:3, 3], pose.p_base_tip, atol=1e-9)
@@ -89,11 +99,10 @@ def test_tool_tip_transform_equals_forward_kinematics(q, phi):
 
 
 @given(phi=forceps_angles)
-def test_forceps_links_move_as_phi(phi):
+def test_forceps_links_move_as_phi(urdf, phi):
     """forceps_link1 turns by phi1 about x of the instrument, at l1 + l2 short of the tool tip; each
     jaw turns by its own phi_g about z of link 1, l1 further along the shaft."""
-    urdf = load_urdf()
-    urdf.update_cfg(np.concatenate([np.zeros(6), phi]))
+    set_cfg(urdf, np.concatenate([np.zeros(6), phi]))
     shaft_len = NOMINAL.arm.geometry.Lt_m - FP.l1_m - FP.l2_m
     T1 = urdf.get_transform("forceps_link1", "instrument")
     np.testing.assert_allclose(T1[:3, :3], Rx(phi[0]), atol=1e-12)
@@ -127,10 +136,9 @@ def test_forceps_joint_limits(urdf):
         assert lim.upper == pytest.approx(FP.q_max_rad[1] + half, abs=URDF_DIGITS_TOL)
 
 
-def test_zero_configuration_tip():
+def test_zero_configuration_tip(urdf):
     """At zero joints tool_tip is at (0, L1 + L2 + Lt, -l2) with the base orientation."""
-    urdf = load_urdf()
-    urdf.update_cfg(np.zeros(9))
+    set_cfg(urdf, np.zeros(9))
     T = urdf.get_transform("tool_tip", "base")
     g = NOMINAL.arm.geometry
     np.testing.assert_allclose(T[:3, 3], [0.0, g.L1_m + g.L2_m + g.Lt_m, -g.l2_m], atol=1e-12)

@@ -1,0 +1,83 @@
+"""Controller gains, as published (seed 002 Table 1, seed 000 Table 2, seed 001 Tables 1-2).
+
+The extracted tables garble some units; each field states the reading used here. The position loops
+output a joint torque (N m) that eq. (11) turns into a cylinder force where a cylinder drives the
+joint; the force loops output valve volts about the 5 V centre.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pneuma.robot.model._param import SEED_ARM, SEED_FORCEPS, SEED_GRASPER, group, param
+
+
+@dataclass(frozen=True)
+class ArmGains:
+    Kpp_nm_per_rad: tuple[float, ...] = param(
+        (16.0, 27.0, 18.0, 3.20, 4.20, 2.50),
+        f"{SEED_ARM} Table 1 (printed N/rad: the position loop's output is the reference joint "
+        "torque of eq. (11)); q0 is variable (eq. (27)), 16 its fixed value of 4.1-4.2",
+    )
+    Kpd_nm_s_per_rad: tuple[float, ...] = param(
+        (0.30, 0.80, 0.40, 0.07, 0.03, 0.03),
+        f"{SEED_ARM} Table 1 (printed N s/rad); q0 fixed value 0.3 of 4.1-4.2",
+    )
+    Kap_v_per_n: tuple[float, ...] = param(
+        (3.30, 0.04, 0.03, 4.00, 0.15, 3.00),
+        f"{SEED_ARM} Table 1: V/N for the cylinders (J1, J2, J4), V/(N m) for the vanes (J0, J3, J5)",
+    )
+    Kai_v_per_n_s: tuple[float, ...] = param(
+        (0.0, 1.00, 1.00, 5.00, 1.00, 1.00), f"{SEED_ARM} Table 1: V/(N s) or V/(N m s)"
+    )
+    yaw_Kb_v_s_per_rad: float = param(
+        0.24, f"{SEED_ARM} eq. (23): K_b = 0.24, found by trial and error (printed N s/rad)"
+    )
+    yaw_omega_n_hz: float = param(2.0, f"{SEED_ARM} 4.2: variable gain targets omega_n = 2 Hz")
+    yaw_zeta_1: float = param(0.5, f"{SEED_ARM} 4.2: and zeta = 0.5")
+    velocity_filter_hz: float = param(
+        20.0, "not given: first-order filter of the differentiated encoders, above the 2 Hz loop"
+    )
+
+
+@dataclass(frozen=True)
+class ForcepsGains:
+    Kpp_nm_per_rad: tuple[float, ...] = param(
+        (0.200, 0.150, 0.150), f"{SEED_FORCEPS} Table 2: 200 and 150 mN m/rad"
+    )
+    Kpd_nm_s_per_rad: tuple[float, ...] = param(
+        (3.0e-3, 2.0e-3, 2.0e-3), f"{SEED_FORCEPS} Table 2: 3.0 and 2.0 (printed mN m/rad; a D gain)"
+    )
+    Kap_v_per_n: float = param(0.08, f"{SEED_FORCEPS} Table 2 and Fig. 6 (printed mN m/rad)")
+    Kai_v_per_n_s: float = param(0.5, f"{SEED_FORCEPS} Table 2 and Fig. 6 (printed mN m/rad)")
+    friction_deadband_rad_s: float = param(
+        0.05, f"not given: below this reference speed eq. (4)'s sgn is taken as 0 ({SEED_FORCEPS} 5)"
+    )
+    velocity_filter_hz: float = param(15.0, "not given: filter of the differentiated potentiometers")
+    observer_filter_hz: float = param(
+        5.0, "not given: low-pass of the force observer, eq. (5), against pressure noise"
+    )
+
+
+@dataclass(frozen=True)
+class GrasperGains:
+    Kpp_per_s: float = param(15.0, f"{SEED_GRASPER} Table 2: K_pp = 15 1/s")
+    Kdp_1: float = param(0.3, f"{SEED_GRASPER} Table 2: K_dp = 0.3")
+    Kpv_n_s_per_m: float = param(100.0, f"{SEED_GRASPER} Table 2: K_pv = 0.1 N s/mm")
+    Kiv_n_per_m: float = param(30e3, f"{SEED_GRASPER} Table 2: K_iv = 30 N/mm")
+    Kpf_v_per_n: float = param(1.5, f"{SEED_GRASPER} Table 2: K_pf = 1.5 V/N")
+    Kif_v_per_n_s: float = param(0.2, f"{SEED_GRASPER} Table 2: K_if = 0.2 V/(N s)")
+    Kpb_v_per_n: float = param(0.15, f"{SEED_GRASPER} Table 1: K_pb = 0.15 V/N (bellows force)")
+    Kib_v_per_n_s: float = param(0.05, f"{SEED_GRASPER} Table 1: K_ib = 0.05 V/(N s)")
+    master_filter_hz: float = param(
+        20.0, f"{SEED_GRASPER} 6: x_m is low-pass filtered before it becomes the slave reference"
+    )
+    omega_c_hz: float = param(70.0, f"{SEED_GRASPER} Table 3: omega_c = 70 Hz")
+    beta_default_1: float = param(12.0, f"{SEED_GRASPER} 7.3: beta = 12 from surgeons' opinions")
+
+
+@dataclass(frozen=True)
+class GainParams:
+    arm: ArmGains = group(ArmGains)
+    forceps: ForcepsGains = group(ForcepsGains)
+    grasper: GrasperGains = group(GrasperGains)
