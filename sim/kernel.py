@@ -272,7 +272,7 @@ def integrate(
                 if fn < 0.0:
                     fn = 0.0
                 fx, fy, fz = -fn * nx, -fn * ny, -fn * nz  # the jig pushes the tip back out
-                truth[0], truth[1], truth[2] = fx, fy, fz
+                truth[0], truth[1], truth[2] = -fx, -fy, -fz  # reported: the tip's force on the jig
                 tq1 += j11 * fx + j21 * fy + j31 * fz  # tau_q = J_a^T f
                 tq2 += j12 * fx + j22 * fy + j32 * fz
         if G[G_GJIG_ON] > 0.0 and q3 < G[G_GJIG_Q3]:

@@ -203,7 +203,8 @@ def build_tables(p: RobotParams, env: Environment) -> tuple[NDArray[np.float64],
         row[K_PS] = pn.forceps.supply_gauge_pa + atm
         row[K_INERTIA] = dyn.forceps.piston_mass_kg * radii[k] ** 2
         row[K_COULOMB] = p.forceps.D1_nm if k == 0 else p.forceps.Dg_nm
-        row[K_VISC] = p.forceps.C1_nm_s_per_rad if k == 0 else p.forceps.Cg_nm_s_per_rad
+        joint_visc = p.forceps.C1_nm_s_per_rad if k == 0 else p.forceps.Cg_nm_s_per_rad
+        row[K_VISC] = joint_visc + fc.seal_viscous_n_s_per_m * radii[k] ** 2  # seal drag via x = r phi
         row[K_STATIC] = dyn.forceps.static_ratio_1
         row[K_CAPSTAN] = 0.0 if k == 0 else 1.0
         # The joint's own range (seed 000 2.1: +/-90 deg; fingers q2 +/- q3/2), within the stroke

@@ -49,9 +49,9 @@ class Truth:
     grasper_phi_s_rad: float
     master_x_m_m: float
     jig_force_n: F64
-    """Force of the jig on the forceps tip, forceps frame (seed 000 Fig. 4)."""
+    """Force the forceps tip applies to the jig (what its force sensor reads), forceps frame."""
     grasp_force_n: float
-    """Force of the grasp jig on the jaws at the jaw length."""
+    """Grasping force the jaws apply to the grasp jig, at the jaw length."""
     grasper_torque_nm: float
     """The object's torque on the slave gripper, tau_ext of seed 001."""
     hand_force_n: float

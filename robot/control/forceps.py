@@ -1,0 +1,125 @@
+"""Wrist forceps control and sensorless force estimation (seed 000 section 3.3-3.4, Fig. 5-6).
+
+Cascade per mechanical joint phi: position PD (Table 2) plus friction compensation by the eq. (4)
+model (Table 1) gives the joint torque reference; eq. (3) turns it into the cylinder force
+reference; the pneumatic force PI of Fig. 6 (Table 2) gives the valve voltage. The external force
+observer (eq. (5)-(9)) runs beside it on the same measurements.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from pneuma.robot.control.actuation import forceps_cylinder_force, to_volts
+from pneuma.robot.control.filters import PI, Differentiator, LowPass
+from pneuma.robot.model import forceps as fm
+from pneuma.robot.model.params import NOMINAL, RobotParams
+
+F64 = NDArray[np.float64]
+PI_LIMIT_V = 4.0
+"""Anti-windup bound of the force integrators (of the 5 V valve half-range)."""
+
+
+@dataclass(frozen=True)
+class ForcepsFriction:
+    """The eq. (4) friction model the controller and observer use: C, D per mechanical joint
+    (N m s/rad, N m) and the capstan mu. Default: seed 000 Table 1; or identified on the robot
+    (:func:`pneuma.robot.control.calibration.identify_forceps_friction`)."""
+
+    C_nm_s_per_rad: tuple[float, float, float]
+    D_nm: tuple[float, float, float]
+    mu_1: float
+
+    @staticmethod
+    def table1(params: RobotParams = NOMINAL) -> ForcepsFriction:
+        f = params.forceps
+        return ForcepsFriction(
+            (f.C1_nm_s_per_rad, f.Cg_nm_s_per_rad, f.Cg_nm_s_per_rad), (f.D1_nm, f.Dg_nm, f.Dg_nm), f.mu_1
+        )
+
+    def torque(self, phi_dot: F64, q1_rad: float, deadband_rad_s: float) -> F64:
+        """Z of eq. (4): C phi' + D sgn(phi') (times exp(2 mu |q1|) on the fingers)."""
+        v = np.asarray(phi_dot, dtype=float)
+        sgn = np.where(np.abs(v) > deadband_rad_s, np.sign(v), 0.0)
+        capstan = np.exp(2.0 * self.mu_1 * abs(q1_rad))
+        return np.asarray(self.C_nm_s_per_rad) * v + np.asarray(self.D_nm) * sgn * np.array(
+            [1.0, capstan, capstan]
+        )
+
+
+@dataclass(frozen=True)
+class ForcepsEstimate:
+    """Observer output: external torques about q (eq. (7)), tip force (eq. (8)), grasp force (eq. (9))."""
+
+    tau_q_ext_nm: F64
+    tip: fm.TipForce
+    grasp_force_n: float
+
+
+class ForcepsController:
+    """Joint-angle controller with the external force observer (seed 000 Fig. 5)."""
+
+    def __init__(
+        self,
+        params: RobotParams = NOMINAL,
+        dt_s: float = 1e-3,
+        friction_compensation: bool = True,
+        friction: ForcepsFriction | None = None,
+    ) -> None:
+        self.p = params
+        self.friction = ForcepsFriction.table1(params) if friction is None else friction
+        g = params.gains.forceps
+        self.dt_s = dt_s
+        self.Jx = np.diag(fm.J_x(params.forceps))  # 1/r per joint, eq. (2)
+        self.Kpp = np.asarray(g.Kpp_nm_per_rad)
+        self.Kpd = np.asarray(g.Kpd_nm_s_per_rad)
+        self.force_pi = PI(g.Kap_v_per_n, g.Kai_v_per_n_s, dt_s, 3, PI_LIMIT_V)
+        self.velocity = Differentiator(g.velocity_filter_hz, dt_s, 3)
+        self.observer_lp = LowPass(g.observer_filter_hz, dt_s, 3)
+        self.friction_compensation = friction_compensation
+        self.deadband = g.friction_deadband_rad_s
+        self.phi_ref_prev: F64 | None = None
+        self.estimate = ForcepsEstimate(np.zeros(3), fm.tip_force(np.zeros(2), np.zeros(2)), 0.0)
+
+    def reset(self) -> None:
+        self.force_pi.reset()
+        self.velocity.reset()
+        self.observer_lp.reset()
+        self.phi_ref_prev = None
+
+    def measured_torque(self, p_gauge: F64) -> F64:
+        """Driving torques tau_phi of the mechanical joints from the pressures, eq. (3)."""
+        return fm.tau_phi_from_cylinder_force(forceps_cylinder_force(p_gauge, self.p), self.p.forceps)
+
+    def measured_phi(self, pot_m: F64) -> F64:
+        return np.asarray(pot_m) * self.Jx  # eq. (2)
+
+    def step(self, pot_m: F64, p_gauge: F64, q_ref: F64) -> F64:
+        """Valve voltages (3) for motion-angle references ``q_ref`` (q1, q2, q3), rad."""
+        phi = self.measured_phi(pot_m)
+        q = fm.q_from_phi(phi)
+        phi_dot = self.velocity(phi)
+        phi_ref = fm.phi_from_q(q_ref)
+        phi_ref_dot = np.zeros(3) if self.phi_ref_prev is None else (phi_ref - self.phi_ref_prev) / self.dt_s
+        self.phi_ref_prev = phi_ref
+        tau_ref = self.Kpp * (phi_ref - phi) + self.Kpd * (phi_ref_dot - phi_dot)
+        if self.friction_compensation:
+            tau_ref += self.friction.torque(phi_ref_dot, float(q[0]), self.deadband)
+        f_ref = fm.cylinder_force_from_tau_phi(tau_ref, self.p.forceps)  # eq. (3) inverted
+        f = forceps_cylinder_force(p_gauge, self.p)
+        self._observe(phi, phi_dot, q, f)
+        return to_volts(self.force_pi(f_ref - f))
+
+    def _observe(self, phi: F64, phi_dot: F64, q: F64, f_cyl: F64) -> None:
+        """External force observer, eq. (5)-(9): tau_phi_ext = tau_phi - Z."""
+        tau_phi = fm.tau_phi_from_cylinder_force(f_cyl, self.p.forceps)  # eq. (3)
+        z = self.friction.torque(phi_dot, float(q[0]), self.deadband)  # eq. (4)
+        tau_phi_ext = self.observer_lp(tau_phi - z)  # eq. (5)
+        tau_q_ext = fm.tau_q_from_tau_phi(tau_phi_ext)  # eq. (6)-(7)
+        self.estimate = ForcepsEstimate(
+            tau_q_ext_nm=tau_q_ext,
+            tip=fm.tip_force(q, tau_q_ext[:2], self.p.forceps),  # eq. (8)
+            grasp_force_n=fm.grasp_force(float(tau_q_ext[2]), self.p.forceps),  # eq. (9)
+        )

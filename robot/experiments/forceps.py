@@ -1,0 +1,241 @@
+"""Seed 000 section 4: the wrist forceps' position control and force estimation experiments."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pneuma.robot.control.forceps import ForcepsController
+from pneuma.robot.experiments.rig import make_plant, run_loop
+from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
+from pneuma.sim.sensors import SensorFrame
+from pneuma.sim.world import Environment, ForcepsJig, GraspJig
+
+SETTLE_S = 0.5
+"""Hold at the start so the force loops charge the chambers before the reference moves."""
+
+
+def _valves() -> np.ndarray:
+    return np.full(11, 5.0)
+
+
+def run_tracking(p: dict[str, float], progress: Progress) -> Outcome:
+    """q1 and q2 sinusoids together (seed 000 4.1, Fig. 7)."""
+    plant = make_plant()
+    ctrl = ForcepsController(plant.nominal)
+    A = math.radians(p["amplitude_deg"])
+    u = _valves()
+
+    def ref(t: float) -> np.ndarray:
+        s = max(t - SETTLE_S, 0.0)
+        return np.array(
+            [
+                A * math.sin(2 * math.pi * p["freq_q1_hz"] * s),
+                A * math.sin(2 * math.pi * p["freq_q2_hz"] * s),
+                0.0,
+            ]
+        )
+
+    t_log: list[float] = []
+    err: list[np.ndarray] = []
+
+    def control(t: float, f: SensorFrame) -> np.ndarray:
+        u[6:9] = ctrl.step(f.forceps_pot_m, f.pressure_gauge_pa, ref(t))
+        return u
+
+    def record(t: float, f: SensorFrame) -> None:
+        if t > SETTLE_S:
+            t_log.append(t)
+            err.append(np.degrees(plant.truth().forceps_q_rad[:2] - ref(t - 1e-3)[:2]))
+
+    run_loop(plant, SETTLE_S + p["duration_s"], control, record, progress)
+    e = np.abs(np.array(err))
+    return Outcome(
+        metrics={
+            "mae_q1_deg": float(e[:, 0].mean()),
+            "mae_q2_deg": float(e[:, 1].mean()),
+            "max_err_q1_deg": float(e[:, 0].max()),
+            "max_err_q2_deg": float(e[:, 1].max()),
+        },
+        series={"t_s": t_log, "err_q1_deg": e[:, 0].tolist(), "err_q2_deg": e[:, 1].tolist()},
+    )
+
+
+def run_steps(p: dict[str, float], progress: Progress) -> Outcome:
+    """A staircase reference, one step a second, on q1 or q2 (seed 000 4.1, Fig. 8)."""
+    plant = make_plant()
+    ctrl = ForcepsController(plant.nominal)
+    step = math.radians(p["step_deg"])
+    joint = int(p["joint"]) - 1
+    n_steps = int(p["steps"])
+    u = _valves()
+    ref = np.zeros(3)
+    settled: list[list[float]] = [[] for _ in range(n_steps + 1)]
+
+    def level(t: float) -> int:
+        return min(n_steps, int(max(t - SETTLE_S, 0.0)))
+
+    def control(t: float, f: SensorFrame) -> np.ndarray:
+        ref[:] = 0.0
+        ref[joint] = step * level(t)
+        u[6:9] = ctrl.step(f.forceps_pot_m, f.pressure_gauge_pa, ref)
+        return u
+
+    def record(t: float, f: SensorFrame) -> None:
+        k = level(t - 1e-3)
+        into = (t - SETTLE_S) - k
+        if t > SETTLE_S and into > 0.7:  # the last 0.3 s of each step
+            settled[k].append(plant.truth().forceps_q_rad[joint])
+
+    run_loop(plant, SETTLE_S + n_steps + 1.0, control, record, progress)
+    means = np.degrees([np.mean(s) for s in settled])
+    targets = p["step_deg"] * np.arange(n_steps + 1)
+    increments = np.diff(means)
+    return Outcome(
+        metrics={
+            "steady_error_max_deg": float(np.max(np.abs(means - targets))),
+            "resolved": bool(np.all(increments > p["step_deg"] / 2.0)),
+            "increments_deg": increments.round(3).tolist(),
+        },
+        series={"settled_deg": means.tolist(), "target_deg": targets.tolist()},
+    )
+
+
+def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
+    """Press on the jig with a sinusoid and compare the observer with the jig's sensor (4.2)."""
+    if axis == "grasp":
+        env = Environment(grasp_jig=GraspJig(enabled=True))
+    else:
+        normal = (0.0, 0.0, 1.0) if axis == "z" else (0.0, 1.0, 0.0)
+        env = Environment(forceps_jig=ForcepsJig(enabled=True, normal=normal))
+    plant = make_plant(env)
+    ctrl = ForcepsController(plant.nominal)
+    A = math.radians(p["amplitude_deg"])
+    u = _valves()
+    opening0 = math.radians(20.0)
+
+    def ref(t: float) -> np.ndarray:
+        s = max(t - SETTLE_S, 0.0)
+        wave = A * math.sin(2 * math.pi * p["freq_hz"] * s)
+        if axis == "z":
+            return np.array([wave, 0.0, 0.0])
+        if axis == "y":
+            return np.array([0.0, wave, 0.0])
+        # the opening closes past the jig (at 10 deg) and opens again, from 20 deg open
+        return np.array([0.0, 0.0, opening0 - wave])
+
+    est: list[float] = []
+    true: list[float] = []
+    t_log: list[float] = []
+
+    def control(t: float, f: SensorFrame) -> np.ndarray:
+        u[6:9] = ctrl.step(f.forceps_pot_m, f.pressure_gauge_pa, ref(t))
+        return u
+
+    def record(t: float, f: SensorFrame) -> None:
+        if t <= SETTLE_S:
+            return
+        tr = plant.truth()
+        e = ctrl.estimate
+        if axis == "grasp":
+            # eq. (9) on the opening angle q3: a squeeze is a negative (closing) torque
+            est.append(-e.grasp_force_n)
+            true.append(tr.grasp_force_n)
+        else:
+            k = 2 if axis == "z" else 1
+            est.append(float(e.tip.force_n[k]) if e.tip.valid[k] else 0.0)
+            true.append(float(tr.jig_force_n[k]))
+        t_log.append(t)
+
+    duration = p["periods"] / p["freq_hz"]
+    run_loop(plant, SETTLE_S + duration, control, record, progress)
+    est_a, true_a = np.array(est), np.array(true)
+    err = np.abs(est_a - true_a)
+    max_force = float(np.max(np.abs(true_a)))
+    return Outcome(
+        metrics={
+            "max_error_n": float(err.max()),
+            "mean_error_n": float(err.mean()),
+            "max_force_n": max_force,
+            "error_ratio": float(err.max() / max_force) if max_force > 0 else math.inf,
+        },
+        series={"t_s": t_log, "estimated_n": est, "true_n": true},
+    )
+
+
+def run_force_z(p: dict[str, float], progress: Progress) -> Outcome:
+    return _force_run(p, progress, "z")
+
+
+def run_force_y(p: dict[str, float], progress: Progress) -> Outcome:
+    return _force_run(p, progress, "y")
+
+
+def run_force_grasp(p: dict[str, float], progress: Progress) -> Outcome:
+    return _force_run(p, progress, "grasp")
+
+
+def _force_params(freq: float) -> dict[str, Param]:
+    return {
+        "amplitude_deg": Param(30.0, 5.0, 60.0, "deg", "sinusoid amplitude"),
+        "freq_hz": Param(freq, 0.05, 2.0, "Hz", "sinusoid frequency"),
+        "periods": Param(2.0, 0.5, 20.0, "1", "how many periods to run"),
+    }
+
+
+EXPERIMENTS = [
+    Experiment(
+        name="forceps-tracking",
+        seed_ref="seed 000 4.1, Fig. 7",
+        summary="q1 and q2 follow 60 deg sinusoids at 0.4 and 0.5 Hz together",
+        params={
+            "amplitude_deg": Param(60.0, 1.0, 90.0, "deg", "amplitude of both sinusoids"),
+            "freq_q1_hz": Param(0.4, 0.05, 2.0, "Hz", "q1 frequency"),
+            "freq_q2_hz": Param(0.5, 0.05, 2.0, "Hz", "q2 frequency"),
+            "duration_s": Param(10.0, 0.5, 120.0, "s", "length of the run after settling"),
+        },
+        paper={"mae_q1_deg": 0.87, "mae_q2_deg": 0.59, "max_err_q1_deg": 2.0, "max_err_q2_deg": 2.0},
+        run=run_tracking,
+        fast={"duration_s": 3.0},
+    ),
+    Experiment(
+        name="forceps-steps",
+        seed_ref="seed 000 4.1, Fig. 8",
+        summary="a staircase reference, one step per second: the position resolution",
+        params={
+            "step_deg": Param(1.0, 0.1, 10.0, "deg", "step height"),
+            "joint": Param(1, 1, 2, "1", "which joint, q1 or q2", integer=True),
+            "steps": Param(8, 2, 30, "1", "number of steps", integer=True),
+        },
+        paper={"steady_error_max_deg": 1.0, "resolved": True},
+        run=run_steps,
+        fast={"steps": 3},
+    ),
+    Experiment(
+        name="force-z",
+        seed_ref="seed 000 4.2, Fig. 9",
+        summary="q1 presses the tip on a jig along Z; observer against the force sensor",
+        params=_force_params(0.2),
+        paper={"max_error_n": 0.48, "mean_error_n": 0.16, "error_ratio": 0.2},
+        run=run_force_z,
+        fast={"periods": 1.0},
+    ),
+    Experiment(
+        name="force-y",
+        seed_ref="seed 000 4.2, Fig. 10",
+        summary="q2 presses the tip on a jig along Y; observer against the force sensor",
+        params=_force_params(0.3),
+        paper={"max_error_n": 1.0, "mean_error_n": 0.40, "error_ratio": 0.2},
+        run=run_force_y,
+        fast={"periods": 1.0},
+    ),
+    Experiment(
+        name="force-grasp",
+        seed_ref="seed 000 4.2, Fig. 11",
+        summary="q3 closes the jaws on a jig; grasp force observer against the sensor",
+        params=_force_params(0.3),
+        paper={"max_error_n": 0.60, "mean_error_n": 0.17, "error_ratio": 0.2},
+        run=run_force_grasp,
+        fast={"periods": 1.0},
+    ),
+]

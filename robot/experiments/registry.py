@@ -1,0 +1,8 @@
+"""Every experiment, by name."""
+
+from __future__ import annotations
+
+from pneuma.robot.experiments import forceps
+from pneuma.robot.experiments.spec import Experiment
+
+EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [*forceps.EXPERIMENTS]}
