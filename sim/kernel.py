@@ -314,8 +314,9 @@ def integrate(
             if P[i, K_CAPSTAN] > 0.0:
                 coul *= math.exp(2.0 * G[G_MU] * abs(q1))  # seed 000 eq. (4): Euler capstan factor
             v_old = vel[i]
-            v = (v_old + dt * force[i] / inert) / (1.0 + dt * P[i, K_VISC] / inert)
-            dv_c = dt * coul / inert
+            damp = 1.0 + dt * P[i, K_VISC] / inert
+            v = (v_old + dt * force[i] / inert) / damp
+            dv_c = dt * coul / inert / damp  # implicit in v like the viscous term
             if v_old == 0.0 and abs(force[i]) <= P[i, K_STATIC] * coul:
                 v = 0.0  # stuck: the load is below the breakaway friction
             elif abs(v) <= dv_c:

@@ -184,8 +184,9 @@ def build_tables(p: RobotParams, env: Environment) -> tuple[NDArray[np.float64],
             row[K_AA], row[K_AB] = _cyl_areas(act)
             row[K_STROKE] = act.stroke_m
             row[K_CR], row[K_CA], row[K_COFF] = d.r_m, d.a_m, d.offset_rad
-            d_mid, _ = slider_crank_core(0.5 * (lo[i] + hi[i]), d.r_m, d.a_m, d.offset_rad)
-            row[K_DREF] = d_mid - act.stroke_m / 2.0  # mid-range of the joint at mid-stroke
+            d_lo, _ = slider_crank_core(lo[i], d.r_m, d.a_m, d.offset_rad)
+            d_hi, _ = slider_crank_core(hi[i], d.r_m, d.a_m, d.offset_rad)
+            row[K_DREF] = 0.5 * (d_lo + d_hi) - act.stroke_m / 2.0  # the joint's travel centred
             row[K_VDA] = row[K_VDB] = act.dead_volume_m3 + arm_tube
 
     fc = pn.forceps.cylinder

@@ -92,6 +92,7 @@ class Plant:
         self.hand_ref_m = 0.0
         self.hand_guide_force_base_n = np.zeros(3)
         self._guiding = False
+        self._ext_dirty = False
         self._wall_force = np.zeros(3)
         self._wall_ticks = max(1, round(self.env.abdominal_wall.update_period_s / cfg.tick_s))
         self.tick = 0
@@ -124,6 +125,8 @@ class Plant:
         self.env = env
         self.P, self.G = build_tables(self.params, env)
         self.G[G_VENT] = vent
+        self._wall_ticks = max(1, round(env.abdominal_wall.update_period_s / self.integrator.tick_s))
+        self._ext_dirty = True
 
     def set_vent(self, on: bool) -> None:
         """Open every chamber to exhaust through the dump valve (the safe state), or close it."""
@@ -142,6 +145,7 @@ class Plant:
             raise ValueError("hand-guide force must be 3 finite numbers in N")
         self.hand_guide_force_base_n = f
         self._guiding = bool(np.any(f))
+        self._ext_dirty = True  # applied, or removed, from the next tick on
 
     # -------------------------------------------------------------------------------------- step
     def _arm_external(self) -> None:
@@ -168,7 +172,7 @@ class Plant:
     def step(self, valve_v: F64) -> SensorFrame:
         """Advance one control tick with the 11 valve voltages (0-10 V) and read the sensors."""
         u = np.asarray(valve_v, dtype=float)
-        if u.shape != (N_ACT,) or not math.isfinite(float(u.sum())):
+        if u.shape != (N_ACT,) or not np.isfinite(u).all():
             raise ValueError(f"valve command must be {N_ACT} finite voltages")
         # Ring buffer of past commands: the tubes delay each valve's effect (pneumatics.Tube).
         n = self._hist.shape[0]
@@ -176,8 +180,9 @@ class Plant:
         np.clip(u, 0.0, 10.0, out=self._hist[self._head])
         delayed = self._hist[(self._head - self.delay_ticks) % n, self._cols]
         spool = (delayed - VALVE_CENTRE_V) / self.nominal.pneumatics.valve.span_v
-        if self._guiding or self.tick % self._wall_ticks == 0:
+        if self._guiding or self._ext_dirty or self.tick % self._wall_ticks == 0:
             self._arm_external()
+            self._ext_dirty = False
         kernel.integrate(
             self.S, self.P, self.G, spool, self.ext, self.hand_ref_m, self.substeps, self.dt_s, self._truth
         )

@@ -1,0 +1,107 @@
+"""Grasping master-slave control (seed 001 sections 4-6).
+
+- slave: position PD -> velocity PI -> force PI cascade (Fig. 7, Table 2), reference x_sr = alpha x_m
+  (eq. (13)) from the low-pass filtered master;
+- grasp torque estimate tau_ext = J_s (f - c x_s'), eq. (21) (eq. (20) without the viscosity term);
+- master: bellows force PI (Table 1) displaying tau_m = beta tau_ext (eq. (22)) through eq. (2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pneuma.robot.control.actuation import bellows_force, grasper_closing_force, to_volts
+from pneuma.robot.control.filters import PI, Differentiator, LowPass
+from pneuma.robot.model import grasper as gm
+from pneuma.robot.model.params import NOMINAL, RobotParams
+
+F64 = np.ndarray
+PI_LIMIT_V = 4.0
+VELOCITY_PI_LIMIT_N = 60.0
+"""Bound of the velocity loop's integral, in cylinder force: a little above the 51.9 N that 80 mN m
+takes (seed 001 section 4)."""
+
+
+class SlaveController:
+    """The slave gripper's cascade; ``step`` returns the valve voltage for a piston reference."""
+
+    def __init__(
+        self, params: RobotParams = NOMINAL, dt_s: float = 1e-3, viscosity_compensation: bool = True
+    ) -> None:
+        g = params.gains.grasper
+        self.p = params
+        self.dt_s = dt_s
+        self.Kpp, self.Kdp = g.Kpp_per_s, g.Kdp_1
+        self.vel_pi = PI(g.Kpv_n_s_per_m, g.Kiv_n_per_m, dt_s, 1, VELOCITY_PI_LIMIT_N)
+        self.force_pi = PI(g.Kpf_v_per_n, g.Kif_v_per_n_s, dt_s, 1, PI_LIMIT_V)
+        self.velocity = Differentiator(g.master_filter_hz, dt_s, 1)
+        self.c = params.dynamics.grasper.slave_viscosity_n_s_per_m
+        self.viscosity_compensation = viscosity_compensation
+        self.ref_prev: float | None = None
+        self.tau_ext_nm = 0.0
+        self.tau_ext_uncompensated_nm = 0.0
+        self.force_n = 0.0
+        self.x_s_m = 0.0
+
+    def reset(self) -> None:
+        self.vel_pi.reset()
+        self.force_pi.reset()
+        self.velocity.reset()
+        self.ref_prev = None
+
+    def step(self, x_s_m: float, p_gauge: F64, x_sr_m: float) -> float:
+        """Valve voltage for the piston reference ``x_sr_m`` (closing positive), eq. (13)."""
+        v = float(self.velocity(np.array([x_s_m]))[0])
+        ref_dot = 0.0 if self.ref_prev is None else (x_sr_m - self.ref_prev) / self.dt_s
+        self.ref_prev = x_sr_m
+        e = x_sr_m - x_s_m
+        v_ref = self.Kpp * e + self.Kdp * (ref_dot - v)  # G_P: PD, output a velocity
+        f_ref = float(self.vel_pi(np.array([v_ref - v]))[0])  # G_V: PI, output a force
+        f = grasper_closing_force(p_gauge, self.p)
+        drive = float(self.force_pi(np.array([f_ref - f]))[0])  # G_F: PI, output volts
+        self._estimate(x_s_m, v, f)
+        # closing force comes from the rod-end chamber: below the 5 V centre (layout: rod pulled)
+        return float(to_volts(-drive))
+
+    def _estimate(self, x_s_m: float, v: float, f: float) -> None:
+        """Grasp torque, eq. (21): tau_ext = J_s (f - c x_s'); eq. (20) without the viscosity."""
+        slave = self.p.grasper.slave
+        js = gm.J_s(min(max(x_s_m, -slave.r_m), slave.r_m), slave)
+        self.x_s_m, self.force_n = x_s_m, f
+        self.tau_ext_uncompensated_nm = js * f
+        comp = self.c * v if self.viscosity_compensation else 0.0
+        self.tau_ext_nm = js * (f - comp)
+
+
+class MasterController:
+    """Bellows force PI (Table 1) displaying beta times the estimated grasp torque (eq. (22))."""
+
+    def __init__(self, params: RobotParams = NOMINAL, dt_s: float = 1e-3) -> None:
+        g = params.gains.grasper
+        self.p = params
+        self.pi = PI(g.Kpb_v_per_n, g.Kib_v_per_n_s, dt_s, 1, PI_LIMIT_V)
+        self.x_m_filter = LowPass(g.master_filter_hz, dt_s, 1)
+        m = params.grasper.master
+        self.F_max_n = m.bellows_max_pressure_pa * gm.bellows_area_m2(m)
+        self.beta = g.beta_default_1
+        self.F_ref_n = 0.0
+        self.tau_m_ref_nm = 0.0
+
+    def reset(self) -> None:
+        self.pi.reset()
+        self.x_m_filter.reset()
+
+    def filtered_x_m(self, x_m_m: float) -> float:
+        """The low-pass filtered bellows displacement that drives the slave (seed 001 section 6)."""
+        return float(self.x_m_filter(np.array([x_m_m]))[0])
+
+    def step(self, x_m_m: float, p_gauge: F64, tau_ext_nm: float) -> float:
+        """Valve voltage of the bellows for displaying beta * tau_ext on the handle."""
+        self.tau_m_ref_nm = self.beta * max(tau_ext_nm, 0.0)  # eq. (22); a grasp only squeezes
+        F_ref = gm.bellows_force_for_torque(x_m_m, self.tau_m_ref_nm, self.p.grasper.master)  # eq. (2)
+        self.F_ref_n = min(max(F_ref, 0.0), self.F_max_n)  # the bellows withstands 0.1 MPa
+        F = bellows_force(p_gauge, self.p)
+        return float(to_volts(float(self.pi(np.array([self.F_ref_n - F]))[0])))
+
+    def displayed_torque_nm(self, x_m_m: float, p_gauge: F64) -> float:
+        """Handle torque from the measured bellows force, eq. (2) (as seed 001 7.3 computes it)."""
+        return gm.handle_torque(x_m_m, bellows_force(p_gauge, self.p), self.p.grasper.master)
