@@ -14,15 +14,16 @@ from dataclasses import dataclass, field
 class ForcepsJig:
     """A jig on a 6-axis force sensor that the forceps tip presses on (seed 000 4.2, Fig. 9-10).
 
-    A plane in the forceps frame: contact when ``normal . tip > offset_m``. Stiffness of a compliant
-    pad on a stiff sensor; the seed's CFS018 sensor is far stiffer than the pad.
+    A plane in the forceps frame: contact when ``normal . tip > offset_m``. 20 N/mm: a thin pad on
+    the seed's CFS018 sensor (itself far stiffer), so the tip sinks well under a millimetre at the
+    forces of 4.2 and cannot rotate past the plane.
     """
 
     enabled: bool = False
     normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
     offset_m: float = 0.0
-    stiffness_n_per_m: float = 2000.0
-    damping_n_s_per_m: float = 2.0
+    stiffness_n_per_m: float = 20000.0
+    damping_n_s_per_m: float = 5.0
 
 
 @dataclass(frozen=True)
@@ -35,8 +36,8 @@ class GraspJig:
 
     enabled: bool = False
     contact_opening_rad: float = math.radians(10.0)
-    stiffness_n_per_m: float = 2000.0
-    damping_n_s_per_m: float = 2.0
+    stiffness_n_per_m: float = 20000.0
+    damping_n_s_per_m: float = 5.0
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,9 @@ from pneuma.sim.world import Environment, ForcepsJig, GraspJig
 
 SETTLE_S = 0.5
 """Hold at the start so the force loops charge the chambers before the reference moves."""
+START_S = 1.0
+"""The sinusoids start at full speed; the first second of motion (the start-up transient) is not
+scored, as the seed's figures show the steady motion."""
 
 
 def _valves() -> np.ndarray:
@@ -44,11 +47,11 @@ def run_tracking(p: dict[str, float], progress: Progress) -> Outcome:
         return u
 
     def record(t: float, f: SensorFrame) -> None:
-        if t > SETTLE_S:
+        if t > SETTLE_S + START_S:
             t_log.append(t)
             err.append(np.degrees(plant.truth().forceps_q_rad[:2] - ref(t - 1e-3)[:2]))
 
-    run_loop(plant, SETTLE_S + p["duration_s"], control, record, progress)
+    run_loop(plant, SETTLE_S + START_S + p["duration_s"], control, record, progress)
     e = np.abs(np.array(err))
     return Outcome(
         metrics={

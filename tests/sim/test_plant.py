@@ -186,7 +186,7 @@ def test_forceps_jig_pushes_back_with_its_stiffness_times_the_penetration() -> N
     assert np.all(plant.truth().jig_force_n == 0.0)  # straight forceps: no contact
     u = centre()
     u[6] = 6.0  # chamber a of phi1: bends q1 (and the tip) toward +z
-    for _ in range(400):
+    for _ in range(1500):  # until chamber a has filled to supply and the tip rests on the jig
         plant.step(u)
     truth = plant.truth()
     assert truth.forceps_q_rad[0] > 0.0

@@ -30,9 +30,11 @@ class ValveParams:
     """Festo MPYE-5-M5-010-B class 5/3 proportional servo valve, 0-10 V, centre 5 V."""
 
     sonic_conductance_m3_per_s_pa: float = param(
-        3.9e-9,
-        "ISO 6358 C of the fully open spool: 100 l/min (ANR) nominal flow at 6 to 5 bar "
-        "with b = 0.3; the effective area K_sv x 5 V of seed 001 Table 3 is of the same order",
+        1.12e-9,
+        f"{SEED_GRASPER} Table 3 for this valve: effective area K_sv x 5 V = 3.14 mm^2 with "
+        "K_f = 0.121 gives G = K_f P S_e / sqrt(R theta), the ISO 6358 C = K_f S_e / (rho0 "
+        "sqrt(R theta)) = 1.12e-9 m^3/(s Pa) fully open (the catalogue's 100 l/min reads 3.9e-9 "
+        "before the losses of fittings and tubes)",
     )
     critical_ratio_b_1: float = param(0.30, "ISO 6358 b: typical of spool valves (0.2-0.4)")
     laminar_ratio_1: float = param(
@@ -112,9 +114,9 @@ class ArmPneumatics:
 class ForcepsPneumatics:
     supply_gauge_pa: float = param(500e3, f"not given in {SEED_FORCEPS}; as {SEED_GRASPER}")
     cylinder: Cylinder = param(
-        Cylinder(0.010, 0.004, 0.015, 0.3e-6, 150.0),
-        f"{SEED_FORCEPS} 2.1: SMC CJX2B10-15, three of them; seal drag not given: 150 N s/m, "
-        "1.5 N at 10 mm/s, within the 1-3 N seal friction of a 10 mm bore",
+        Cylinder(0.010, 0.004, 0.015, 0.3e-6, 200.0),
+        f"{SEED_FORCEPS} 2.1: SMC CJX2B10-15, three of them; seal drag not given: 200 N s/m, "
+        "2 N at 10 mm/s, within the 1-3 N seal friction of a 10 mm bore",
     )
     tube: Tube = param(
         Tube(2.0, 0.0025, 0.006),

@@ -1,0 +1,64 @@
+"""The seed 000 experiments run end to end (at reduced duration) with noise and mismatch on.
+
+The thresholds are the levels the current controllers reach in simulation; where that already meets
+the paper's figure, the paper's figure is the threshold (seed 000 4.1-4.2).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import pytest
+from pneuma.robot.errors import ParameterError
+from pneuma.robot.experiments.registry import EXPERIMENTS
+
+
+def _run(name: str, **overrides: float) -> dict[str, object]:
+    exp = EXPERIMENTS[name]
+    sets = {k: str(v) for k, v in {**exp.fast, **overrides}.items()}
+    fractions: list[float] = []
+    outcome = exp.run(exp.resolve(sets), fractions.append)
+    assert fractions[-1] == 1.0, "the progress reaches 100 %"
+    assert all(b >= a for a, b in itertools.pairwise(fractions)), "progress is monotone"
+    return outcome.metrics
+
+
+def test_tracking_q1_meets_the_papers_mean_error() -> None:
+    """q1 follows the 60 deg, 0.4 Hz sinusoid with a mean error below the paper's 0.87 deg."""
+    m = _run("forceps-tracking")
+    assert m["mae_q1_deg"] < 0.87
+    assert m["mae_q2_deg"] < 2.5  # the paper reports 0.59: not reached yet (see the README table)
+    assert all(math.isfinite(float(v)) for v in m.values())
+
+
+@pytest.mark.parametrize(("name", "ratio"), [("force-z", 0.2), ("force-y", 0.2), ("force-grasp", 0.25)])
+def test_force_observer_errors_stay_a_fraction_of_the_force(name: str, ratio: float) -> None:
+    """The sensorless estimate follows the jig's force sensor: max error / max force below the
+    paper's 20 % (the grasp force sits at about 20 %, so it is given 25 %)."""
+    m = _run(name)
+    assert m["max_force_n"] > 1.0, "the jig was actually pressed"
+    assert m["error_ratio"] < ratio
+    assert m["mean_error_n"] < 0.4
+
+
+def test_steps_report_their_increments() -> None:
+    """The staircase reports one settled increment per step and the worst steady error."""
+    m = _run("forceps-steps")
+    assert len(m["increments_deg"]) == EXPERIMENTS["forceps-steps"].fast["steps"]
+    assert isinstance(m["resolved"], bool)
+    assert m["steady_error_max_deg"] < 5.0
+
+
+def test_unknown_or_out_of_range_parameters_are_refused_with_the_valid_ones() -> None:
+    exp = EXPERIMENTS["force-z"]
+    with pytest.raises(ParameterError, match="valid: amplitude_deg in"):
+        exp.resolve({"bogus": "1"})
+    with pytest.raises(ParameterError, match=r"freq_hz in \[0.05, 2\]"):
+        exp.resolve({"freq_hz": "100"})
+    with pytest.raises(ParameterError, match="not a number"):
+        exp.resolve({"freq_hz": "fast"})
+    with pytest.raises(ParameterError, match="out of range"):
+        exp.resolve({"freq_hz": "nan"})
+    with pytest.raises(ParameterError, match="integer"):
+        EXPERIMENTS["forceps-steps"].resolve({"joint": "1.5"})
