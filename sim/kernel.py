@@ -5,9 +5,11 @@ Physics (each cited where it is used):
 - orifice flow: ISO 6358 with sonic conductance C and critical ratio b, choked below b, subsonic
   above, and a laminar (linear) region near equal pressures so the flow is smooth;
 - chamber pressure: dp/dt = n R T / V (m_in - m_out) - n p dV/dt / V (Richer and Hurmuzlu; seed 001
-  eq. (6)-(7) is its isothermal linearisation), integrated by a linearised trapezoidal step in p
-  (A-stable, second order): a stiff small chamber neither limits the step nor biases the settled
-  pressure, where explicit RK4 past its stable step settles smoothly on a wrong one;
+  eq. (6)-(7) is its isothermal linearisation), split per step into the exact polytropic effect
+  of the volume change (p V^n held, so a sealed chamber keeps its air to round-off) and the flow,
+  integrated by a linearised trapezoidal step in p (A-stable, second order): a stiff small
+  chamber neither limits the step nor biases the settled pressure, where explicit RK4 past its
+  stable step settles smoothly on a wrong one;
 - mechanics: one DOF per actuator, symplectic Euler, viscous friction implicit and Coulomb with
   static breakaway as a velocity-level constraint, so friction can stop but never push.
 
@@ -330,7 +332,6 @@ def integrate(
                 x, v = P[i, K_PMAX], 0.0
             y0, _ = transmission(P, i, pos[i])
             y1, _ = transmission(P, i, x)
-            dy = (y1 - y0) / dt
             pos[i] = x
             vel[i] = v
             # ------------------------------------------------------------ chambers
@@ -344,17 +345,23 @@ def integrate(
             else:
                 sup_a = exh_b = C * (max(s, 0.0) + leak)  # s > 0: supply -> A, B -> exhaust
                 sup_b = exh_a = C * (max(-s, 0.0) + leak)  # s < 0: supply -> B, A -> exhaust
+            Va0 = P[i, K_VDA] + P[i, K_AA] * y0
             Va = P[i, K_VDA] + P[i, K_AA] * y1
             pa = S[2, i]
+            if y1 != y0:
+                pa *= (Va0 / Va) ** n  # the volume change, exactly polytropic (p V^n held)
             m1, d1 = port_flow(sup_a, b, r_lam, rho0, ps, pa)
             m2, d2 = port_flow(exh_a, b, r_lam, rho0, patm, pa)
-            S[2, i] = chamber_update(pa, Va, P[i, K_AA] * dy, m1 + m2, d1 + d2, nRT, n, dt)
+            S[2, i] = chamber_update(pa, Va, 0.0, m1 + m2, d1 + d2, nRT, n, dt)
             if P[i, K_HASB] > 0.0:
+                Vb0 = P[i, K_VDB] + P[i, K_AB] * (P[i, K_STROKE] - y0)
                 Vb = P[i, K_VDB] + P[i, K_AB] * (P[i, K_STROKE] - y1)
                 pb = S[3, i]
+                if y1 != y0:
+                    pb *= (Vb0 / Vb) ** n
                 m1, d1 = port_flow(sup_b, b, r_lam, rho0, ps, pb)
                 m2, d2 = port_flow(exh_b, b, r_lam, rho0, patm, pb)
-                S[3, i] = chamber_update(pb, Vb, -P[i, K_AB] * dy, m1 + m2, d1 + d2, nRT, n, dt)
+                S[3, i] = chamber_update(pb, Vb, 0.0, m1 + m2, d1 + d2, nRT, n, dt)
 
 
 @_jit

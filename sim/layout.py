@@ -263,7 +263,9 @@ def build_tables(p: RobotParams, env: Environment) -> tuple[NDArray[np.float64],
         v.leakage_fraction_1,
     )
     G[G_WN], G[G_ZETA] = 2 * math.pi * v.spool_natural_hz, v.spool_damping_1
-    P[:, K_C] = v.sonic_conductance_m3_per_s_pa
+    P[:6, K_C] = pn.arm.valve_conductance_m3_per_s_pa
+    P[6:9, K_C] = pn.forceps.valve_conductance_m3_per_s_pa
+    P[9:, K_C] = pn.grasper.valve_conductance_m3_per_s_pa
     ms, geo = p.arm.masses, p.arm.geometry
     G[G_M1], G[G_LG1], G[G_M2], G[G_L1] = ms.M1_kg, ms.Lg1_m, ms.M2_kg, geo.L1_m
     G[G_LG2], G[G_LLG2], G[G_GRAV], G[G_L2], G[G_SMALL_L2] = (

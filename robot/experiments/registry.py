@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from pneuma.robot.experiments import forceps
+from pneuma.robot.experiments import arm, forceps, grasper
 from pneuma.robot.experiments.spec import Experiment
 
-EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [*forceps.EXPERIMENTS]}
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e for e in [*forceps.EXPERIMENTS, *grasper.EXPERIMENTS, *arm.EXPERIMENTS]
+}

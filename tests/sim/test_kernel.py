@@ -25,7 +25,8 @@ VALVE = NOMINAL.pneumatics.valve
 PATM = AIR.atmosphere_pa
 N_POLY = AIR.polytropic_n_1
 NRT = N_POLY * AIR.gas_constant_j_per_kg_k * AIR.temperature_k
-K_ORIFICE = VALVE.sonic_conductance_m3_per_s_pa * AIR.density_anr_kg_per_m3
+C_GRASPER = NOMINAL.pneumatics.grasper.valve_conductance_m3_per_s_pa
+K_ORIFICE = C_GRASPER * AIR.density_anr_kg_per_m3
 STEPS_PER_MS = round(1e-3 / DT_S)
 
 spool_vectors = st.lists(st.floats(-1.0, 1.0), min_size=lay.N_ACT, max_size=lay.N_ACT).map(np.array)
@@ -63,21 +64,21 @@ def _sealed_run(dt: float, duration_ms: int = 400) -> tuple[float, np.ndarray]:
 def test_sealed_chambers_conserve_air_mass() -> None:
     """With every valve sealed, no air enters or leaves a chamber: p V^n (the polytropic
     invariant, equivalently the mass p^(1/n) V) of every chamber stays constant while its piston
-    moves, to the integrator's truncation error (~1e-6 at the plant's 50 us step)."""
+    moves, to round-off (the kernel applies the volume change exactly)."""
     worst, dv = _sealed_run(DT_S)
     # the test is only meaningful if the volumes really changed
     assert dv[6].max() > 0.01, "forceps q1 chambers barely moved"
     assert dv[lay.SLAVE].max() > 0.01, "grasper chambers barely moved"
     assert dv[:6].max() > 0.05, "no arm chamber moved"
-    assert worst < 2e-6
+    assert worst < 1e-12
 
 
-def test_sealed_chamber_drift_is_first_order_in_the_step() -> None:
-    """The remaining drift of the invariant is discretisation error, not a leak: halving the
-    step halves it (the pressure update is first-order accurate in dV/V per step)."""
+def test_sealed_chamber_invariant_does_not_depend_on_the_step() -> None:
+    """Not a small leak that a finer step would hide: at half the step the invariant holds to
+    round-off as well."""
     coarse, _ = _sealed_run(DT_S, 200)
     fine, _ = _sealed_run(DT_S / 2, 200)
-    assert 1.6 < coarse / fine < 2.5
+    assert coarse < 1e-12 and fine < 1e-12
 
 
 # ------------------------------------------------------------------------ pressure bounds
@@ -136,7 +137,7 @@ def test_blocked_chamber_fills_at_the_choked_rate_and_reaches_supply() -> None:
     n = round(0.5e-3 / DT_S)
     integrate(S, P, G, 1.0, n)
     slope = (S[kernel.PA] - PATM) / (n * DT_S)
-    expected = NRT / Va * K_ORIFICE * ps
+    expected = NRT / Va * P[:, lay.K_C] * AIR.density_anr_kg_per_m3 * ps
     # still choked after 0.5 ms, so the slope is the analytic constant one
     assert np.all(S[kernel.PA] / ps < VALVE.critical_ratio_b_1)
     np.testing.assert_allclose(slope, expected, rtol=0.02)
@@ -147,7 +148,7 @@ def test_blocked_chamber_fills_at_the_choked_rate_and_reaches_supply() -> None:
 # ------------------------------------------------------------------------ the orifice function
 B = VALVE.critical_ratio_b_1
 R_LAM = VALVE.laminar_ratio_1
-C_V = VALVE.sonic_conductance_m3_per_s_pa
+C_V = C_GRASPER
 RHO0 = AIR.density_anr_kg_per_m3
 _X_LAM = (R_LAM - B) / (1.0 - B)
 MAX_SLOPE = K_ORIFICE * math.sqrt(1.0 - _X_LAM**2) / (1.0 - R_LAM)

@@ -53,13 +53,13 @@ class GrasperDynamics:
 
     slave_mass_kg: float = param(0.02, f"{SEED_GRASPER} Table 3: m = 0.02 kg")
     slave_viscosity_n_s_per_m: float = param(
-        1600.0,
+        800.0,
         f"{SEED_GRASPER} eq. (21) c; the text prints 8.0 N s/mm, but that would make the "
-        "uncompensated free-motion error of 7.1 about 30 mN m, not the 6 reported: 1.6 N s/mm "
+        "uncompensated free-motion error of 7.1 several times the 6 mN m reported: 0.8 N s/mm "
         "reproduces it",
     )
     slave_coulomb_n: float = param(
-        2.0, f"not given: {SEED_GRASPER} 7.2 attributes its 7 mN m error to static friction"
+        1.5, f"not given: {SEED_GRASPER} 7.2 attributes its 7 mN m error to static friction"
     )
     static_ratio_1: float = param(1.5, "not given: breakaway 50 % above Coulomb")
     bellows_mass_kg: float = param(0.05, f"{SEED_GRASPER} Table 3: m_b = 0.05 kg")

@@ -65,7 +65,12 @@ class GrasperGains:
     Kdp_1: float = param(0.3, f"{SEED_GRASPER} Table 2: K_dp = 0.3")
     Kpv_n_s_per_m: float = param(100.0, f"{SEED_GRASPER} Table 2: K_pv = 0.1 N s/mm")
     Kiv_n_per_m: float = param(30e3, f"{SEED_GRASPER} Table 2: K_iv = 30 N/mm")
-    Kpf_v_per_n: float = param(1.5, f"{SEED_GRASPER} Table 2: K_pf = 1.5 V/N")
+    Kpf_v_per_n: float = param(
+        0.15,
+        f"{SEED_GRASPER} Table 2 prints K_pf = 1.5 V/N; with the valve and cylinder of Table 3 the "
+        "force loop then crosses over near 500 Hz, past the 100 Hz spool, and the valve chatters "
+        "between 0 and 10 V (measured). 0.15 V/N, the bellows' K_pb of Table 1, is read instead",
+    )
     Kif_v_per_n_s: float = param(0.2, f"{SEED_GRASPER} Table 2: K_if = 0.2 V/(N s)")
     Kpb_v_per_n: float = param(0.15, f"{SEED_GRASPER} Table 1: K_pb = 0.15 V/N (bellows force)")
     Kib_v_per_n_s: float = param(0.05, f"{SEED_GRASPER} Table 1: K_ib = 0.05 V/(N s)")

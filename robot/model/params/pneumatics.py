@@ -27,15 +27,9 @@ class Air:
 
 @dataclass(frozen=True)
 class ValveParams:
-    """Festo MPYE-5-M5-010-B class 5/3 proportional servo valve, 0-10 V, centre 5 V."""
+    """Festo MPYE-5 class 5/3 proportional servo valves, 0-10 V, centre 5 V (the spool and flow
+    characteristic shared by all; each subsystem's valve size is its ``valve_conductance``)."""
 
-    sonic_conductance_m3_per_s_pa: float = param(
-        1.12e-9,
-        f"{SEED_GRASPER} Table 3 for this valve: effective area K_sv x 5 V = 3.14 mm^2 with "
-        "K_f = 0.121 gives G = K_f P S_e / sqrt(R theta), the ISO 6358 C = K_f S_e / (rho0 "
-        "sqrt(R theta)) = 1.12e-9 m^3/(s Pa) fully open (the catalogue's 100 l/min reads 3.9e-9 "
-        "before the losses of fittings and tubes)",
-    )
     critical_ratio_b_1: float = param(0.30, "ISO 6358 b: typical of spool valves (0.2-0.4)")
     laminar_ratio_1: float = param(
         0.995,
@@ -84,6 +78,12 @@ class Tube:
 @dataclass(frozen=True)
 class ArmPneumatics:
     supply_gauge_pa: float = param(600e3, f"{SEED_ARM} 3.3: P_s = 600 kPa")
+    valve_conductance_m3_per_s_pa: float = param(
+        3.9e-9,
+        f"{SEED_ARM} names no valve; for its 16 mm, 60 mm stroke cylinders an MPYE-5-1/8-LF "
+        f"(350 l/min catalogue), with the losses {SEED_GRASPER} Table 3 shows for the M5: 3.5 x "
+        "1.12e-9. With the M5's flow the J2 force loop of Table 1 is as slow as its position loop",
+    )
     J0: VaneMotor = param(
         VaneMotor(3.5e-6, _deg(200)[0], 1.0e-6),
         f"{SEED_ARM} 2.2 vane motor; not given: 3.5 cm^3/rad gives 2 N m at 600 kPa for the yaw",
@@ -113,6 +113,14 @@ class ArmPneumatics:
 @dataclass(frozen=True)
 class ForcepsPneumatics:
     supply_gauge_pa: float = param(500e3, f"not given in {SEED_FORCEPS}; as {SEED_GRASPER}")
+    valve_conductance_m3_per_s_pa: float = param(
+        1.12e-9,
+        f"as {SEED_GRASPER}, whose Table 3 gives for its MPYE-5-M5-010-B an effective area K_sv x 5 V "
+        "= 3.14 mm^2 "
+        "with K_f = 0.121, i.e. G = K_f P S_e / sqrt(R theta), an ISO 6358 C = K_f S_e / (rho0 "
+        "sqrt(R theta)) fully open (the catalogue's 100 l/min reads 3.9e-9 before the losses of "
+        "fittings and tubes)",
+    )
     cylinder: Cylinder = param(
         Cylinder(0.010, 0.004, 0.015, 0.3e-6, 200.0),
         f"{SEED_FORCEPS} 2.1: SMC CJX2B10-15, three of them; seal drag not given: 200 N s/m, "
@@ -127,6 +135,13 @@ class ForcepsPneumatics:
 @dataclass(frozen=True)
 class GrasperPneumatics:
     supply_gauge_pa: float = param(500e3, f"{SEED_GRASPER} Table 3: P_s = 500 kPa")
+    valve_conductance_m3_per_s_pa: float = param(
+        1.12e-9,
+        f"{SEED_GRASPER} Table 3 for its MPYE-5-M5-010-B: effective area K_sv x 5 V = 3.14 mm^2 "
+        "with K_f = 0.121, i.e. G = K_f P S_e / sqrt(R theta), an ISO 6358 C = K_f S_e / (rho0 "
+        "sqrt(R theta)) fully open (the catalogue's 100 l/min reads 3.9e-9 before the losses of "
+        "fittings and tubes)",
+    )
     slave: Cylinder = param(
         Cylinder(0.016, 0.005, 0.010, 0.3e-6), f"{SEED_GRASPER} 4: SMC CJ2B16-10Z, 16 mm bore"
     )

@@ -1,0 +1,50 @@
+"""Pivot motion about the registered RCM (seed 002 section 2.3 and 4.3).
+
+Each control tick a pivot setpoint (yaw, pitch, depth, roll) becomes the tool pose of eq. (14)-(17),
+the inverse kinematics of eq. (3)-(10) gives the joint setpoints, and those are rate-limited to the
+joints' velocity limits before they reach the joint controllers. An unreachable or out-of-limits
+pose is refused with its reason, and the last good setpoint is kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from pneuma.robot.model import pivot as pv
+from pneuma.robot.model.params import NOMINAL, RobotParams
+
+F64 = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PivotRefusal:
+    pivot: pv.PivotPose
+    reason: str
+
+
+class PivotServo:
+    def __init__(
+        self, p_base_rcm: F64, q_start: F64, params: RobotParams = NOMINAL, dt_s: float = 1e-3
+    ) -> None:
+        self.p = params
+        self.rcm = np.asarray(p_base_rcm, dtype=float)
+        self.q_cmd = np.asarray(q_start, dtype=float).copy()
+        self.q_goal = self.q_cmd.copy()
+        self.max_step = np.asarray(params.arm.limits.qd_max_rad_s) * dt_s
+        self.last_refusal: PivotRefusal | None = None
+
+    def set_pivot(self, pivot: pv.PivotPose) -> PivotRefusal | None:
+        """Solve for ``pivot``; on success it becomes the goal, otherwise the refusal says why."""
+        sol = pv.solve(self.rcm, pivot, self.p, q_seed=self.q_goal)
+        if not sol.reachable:
+            self.last_refusal = PivotRefusal(pivot, sol.reason)
+            return self.last_refusal
+        self.q_goal = sol.ik.joints_rad
+        return None
+
+    def step(self) -> F64:
+        """The joint setpoints for this tick: toward the goal within the velocity limits."""
+        self.q_cmd = self.q_cmd + np.clip(self.q_goal - self.q_cmd, -self.max_step, self.max_step)
+        return self.q_cmd.copy()

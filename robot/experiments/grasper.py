@@ -1,0 +1,349 @@
+"""Seed 001 section 7: the grasping master-slave's position control, torque estimation and
+bilateral experiments, and the haptic-gain stability limit of section 6."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pneuma.robot.control.grasper import MasterController, SlaveController
+from pneuma.robot.experiments.rig import make_plant, run_loop
+from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
+from pneuma.robot.model import grasper as gm
+from pneuma.sim.sensors import SensorFrame
+from pneuma.sim.world import Environment, GripperObject, OperatorHand
+
+SETTLE_S = 0.5
+SENSOR_JIG_NM_PER_M = 200.0
+"""The six-axis sensor's handle in the jaws (seed 001 Fig. 12): 80 mN m over 0.4 mm of piston
+travel. Stiffer than the organ's K_o (Table 3), as a force sensor is."""
+
+
+def _rmse(a: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(a))))
+
+
+def run_free(p: dict[str, float], progress: Progress) -> Outcome:
+    """A sinusoid with nothing between the jaws; the estimate should read zero (7.1, Fig. 10-11)."""
+    plant = make_plant()
+    slave = SlaveController(plant.nominal)
+    u = np.full(11, 5.0)
+    amp, off = math.radians(p["amplitude_deg"]), math.radians(p["offset_deg"])
+    comp: list[float] = []
+    raw: list[float] = []
+
+    def control(t: float, f: SensorFrame) -> np.ndarray:
+        phi = off + amp * math.sin(2 * math.pi * p["freq_hz"] * max(t - SETTLE_S, 0.0))
+        u[9] = slave.step(f.grasper_encoder_m, f.pressure_gauge_pa, gm.piston_position(phi))
+        return u
+
+    def record(t: float, f: SensorFrame) -> None:
+        if t > SETTLE_S + 0.5:
+            true = plant.truth().grasper_torque_nm
+            comp.append(slave.tau_ext_nm - true)
+            raw.append(slave.tau_ext_uncompensated_nm - true)
+
+    run_loop(plant, SETTLE_S + 0.5 + p["duration_s"], control, record, progress)
+    return Outcome(
+        metrics={
+            "rmse_compensated_mnm": 1e3 * _rmse(np.array(comp)),
+            "rmse_uncompensated_mnm": 1e3 * _rmse(np.array(raw)),
+        },
+        series={
+            "compensated_error_mnm": (1e3 * np.array(comp)).tolist()[::10],
+            "uncompensated_error_mnm": (1e3 * np.array(raw)).tolist()[::10],
+        },
+    )
+
+
+def _static_grasp(
+    angle_rad: float, torques_nm: list[float], hold_s: float, progress: Progress
+) -> tuple[list[float], list[float], list[np.ndarray]]:
+    """Grasp the sensor jig at ``angle_rad`` and hold each torque level for ``hold_s``.
+
+    The slave is position-controlled; a torque is asked for by a reference past the contact,
+    x_sr = x_contact + tau / K_jig (eq. (17): no steady deviation). Returns, per level, the mean
+    estimated and true torques over the last half of the hold and the errors there.
+    """
+    x_c = gm.piston_position(angle_rad)
+    env = Environment(
+        gripper_object=GripperObject(enabled=True, contact_x_s_m=x_c, stiffness_nm_per_m=SENSOR_JIG_NM_PER_M)
+    )
+    plant = make_plant(env)
+    slave = SlaveController(plant.nominal)
+    u = np.full(11, 5.0)
+    n = len(torques_nm)
+    est: list[list[float]] = [[] for _ in range(n)]
+    true: list[list[float]] = [[] for _ in range(n)]
+
+    def level(t: float) -> int:
+        return min(n - 1, int(max(t - SETTLE_S, 0.0) / hold_s))
+
+    def control(t: float, f: SensorFrame) -> np.ndarray:
+        x_sr = x_c - 0.2e-3 if t < SETTLE_S else x_c + torques_nm[level(t)] / SENSOR_JIG_NM_PER_M
+        u[9] = slave.step(f.grasper_encoder_m, f.pressure_gauge_pa, x_sr)
+        return u
+
+    def record(t: float, f: SensorFrame) -> None:
+        k = level(t - 1e-3)
+        if t > SETTLE_S and (t - SETTLE_S) - k * hold_s > hold_s / 2:
+            est[k].append(slave.tau_ext_nm)
+            true[k].append(plant.truth().grasper_torque_nm)
+
+    run_loop(plant, SETTLE_S + n * hold_s, control, record, progress)
+    errs = [np.array(e) - np.array(tr) for e, tr in zip(est, true, strict=True)]
+    return [float(np.mean(e)) for e in est], [float(np.mean(tr)) for tr in true], errs
+
+
+def run_static(p: dict[str, float], progress: Progress) -> Outcome:
+    """Torque staircase 10-80 mN m at a fixed opening (7.2, Fig. 13)."""
+    torques = [k * 1e-2 for k in range(1, 9)]
+    est, true, errs = _static_grasp(math.radians(p["angle_deg"]), torques, p["hold_s"], progress)
+    all_err = np.concatenate(errs)
+    return Outcome(
+        metrics={"max_error_mnm": 1e3 * float(np.max(np.abs(all_err))), "rmse_mnm": 1e3 * _rmse(all_err)},
+        series={
+            "measured_mnm": (1e3 * np.array(true)).tolist(),
+            "estimated_mnm": (1e3 * np.array(est)).tolist(),
+        },
+    )
+
+
+def run_angle(p: dict[str, float], progress: Progress) -> Outcome:
+    """A constant 56 mN m grasp at openings from 10 to 50 deg (7.2, Fig. 14)."""
+    angles = [10.0, 20.0, 30.0, 40.0, 50.0]
+    rmse, worst = [], 0.0
+    for i, a in enumerate(angles):
+
+        def sub(frac: float, i: int = i) -> None:
+            progress((i + frac) / len(angles))
+
+        _, _, errs = _static_grasp(math.radians(a), [p["torque_mnm"] * 1e-3], p["hold_s"], sub)
+        rmse.append(1e3 * _rmse(errs[0]))
+        worst = max(worst, 1e3 * float(np.max(np.abs(errs[0]))))
+    progress(1.0)
+    return Outcome(
+        metrics={"rmse_by_angle_mnm": rmse, "max_error_mnm": worst, "angles_deg": angles},
+        series={"rmse_by_angle_mnm": rmse},
+    )
+
+
+def bilateral_run(
+    beta: float,
+    angle_rad: float,
+    duration_s: float,
+    progress: Progress,
+    stiffness_nm_per_m: float = SENSOR_JIG_NM_PER_M,
+) -> dict[str, np.ndarray]:
+    """The operator's hand squeezes the master; the slave follows (eq. (13)) and grasps the jig;
+    the handle displays beta times the estimated torque (eq. (22)). Returns the time series."""
+    x_c = gm.piston_position(angle_rad)
+    env = Environment(
+        gripper_object=GripperObject(enabled=True, contact_x_s_m=x_c, stiffness_nm_per_m=stiffness_nm_per_m),
+        hand=OperatorHand(enabled=True),
+    )
+    plant = make_plant(env)
+    slave = SlaveController(plant.nominal)
+    master = MasterController(plant.nominal)
+    master.beta = beta
+    alpha = plant.nominal.grasper.alpha_1
+    u = np.full(11, 5.0)
+    log: dict[str, list[float]] = {
+        k: [] for k in ("t_s", "tau_est", "tau_true", "tau_handle", "x_sr", "x_s", "x_m")
+    }
+
+    def control(t: float, f: SensorFrame) -> np.ndarray:
+        # grip: close to just past the contact, then squeeze and release twice (7.3)
+        s = max(t - SETTLE_S, 0.0)
+        closure = min(1.0, 0.75 + 0.25 * math.sin(math.pi * s / 2.0) ** 2) if s > 0 else 0.3
+        plant.set_hand_grip(closure)
+        x_m = f.master_encoder_m
+        x_sr = alpha * master.filtered_x_m(x_m)
+        u[9] = slave.step(f.grasper_encoder_m, f.pressure_gauge_pa, x_sr)
+        u[10] = master.step(x_m, f.pressure_gauge_pa, slave.tau_ext_nm)
+        log["x_sr"].append(x_sr)
+        return u
+
+    def record(t: float, f: SensorFrame) -> None:
+        tr = plant.truth()
+        log["t_s"].append(t)
+        log["tau_est"].append(slave.tau_ext_nm)
+        log["tau_true"].append(tr.grasper_torque_nm)
+        log["tau_handle"].append(master.displayed_torque_nm(f.master_encoder_m, f.pressure_gauge_pa))
+        log["x_s"].append(tr.grasper_x_s_m)
+        log["x_m"].append(tr.master_x_m_m)
+
+    run_loop(plant, SETTLE_S + duration_s, control, record, progress)
+    return {k: np.array(v) for k, v in log.items()}
+
+
+def run_bilateral(p: dict[str, float], progress: Progress) -> Outcome:
+    """Bilateral grasp of the sensor at beta = 12 (7.3, Fig. 15)."""
+    log = bilateral_run(p["beta"], math.radians(p["angle_deg"]), p["duration_s"], progress)
+    after = log["t_s"] > SETTLE_S + 0.5
+    grasping = after & (log["tau_est"] > 0.01)
+    ratio = (
+        float(np.sum(log["tau_handle"][grasping]) / np.sum(log["tau_est"][grasping]))
+        if np.any(grasping)
+        else 0.0
+    )
+    pos_err = np.abs(log["x_sr"] - log["x_s"])[after]
+    return Outcome(
+        metrics={
+            "rmse_estimation_mnm": 1e3 * _rmse((log["tau_est"] - log["tau_true"])[after]),
+            "display_ratio": ratio,
+            "max_position_error_mm": 1e3 * float(np.max(pos_err)),
+            "max_torque_mnm": 1e3 * float(np.max(log["tau_true"])),
+        },
+        series={
+            "t_s": log["t_s"].tolist()[::10],
+            "estimated_mnm": (1e3 * log["tau_est"]).tolist()[::10],
+            "measured_mnm": (1e3 * log["tau_true"]).tolist()[::10],
+            "handle_over_beta_mnm": (1e3 * log["tau_handle"] / max(p["beta"], 1e-9)).tolist()[::10],
+        },
+    )
+
+
+EXPERIMENTS = [
+    Experiment(
+        name="grasp-free",
+        seed_ref="seed 001 7.1, Fig. 10-11",
+        summary="free sinusoid of the slave; torque estimate with and without eq. (21)",
+        params={
+            "amplitude_deg": Param(20.0, 1.0, 25.0, "deg", "sinusoid amplitude"),
+            "offset_deg": Param(25.0, 0.0, 50.0, "deg", "mean opening"),
+            "freq_hz": Param(0.5, 0.05, 3.0, "Hz", "frequency"),
+            "duration_s": Param(6.0, 1.0, 60.0, "s", "scored duration"),
+        },
+        paper={"rmse_compensated_mnm": 3.0, "rmse_uncompensated_mnm": 6.0},
+        run=run_free,
+        fast={"duration_s": 2.0},
+    ),
+    Experiment(
+        name="grasp-static",
+        seed_ref="seed 001 7.2, Fig. 13",
+        summary="grasp the force sensor at 30 deg; torque staircase 10-80 mN m",
+        params={
+            "angle_deg": Param(30.0, 5.0, 50.0, "deg", "opening at the sensor"),
+            "hold_s": Param(1.5, 0.4, 10.0, "s", "time at each torque level"),
+        },
+        paper={"max_error_mnm": 7.0},
+        run=run_static,
+        fast={"hold_s": 0.6},
+    ),
+    Experiment(
+        name="grasp-angle",
+        seed_ref="seed 001 7.2, Fig. 14",
+        summary="a 56 mN m grasp at openings from 10 to 50 deg",
+        params={
+            "torque_mnm": Param(56.0, 5.0, 80.0, "mN m", "grasp torque"),
+            "hold_s": Param(1.5, 0.4, 10.0, "s", "time at each opening"),
+        },
+        paper={"rmse_by_angle_mnm": "smaller at small angles"},
+        run=run_angle,
+        fast={"hold_s": 0.6},
+    ),
+    Experiment(
+        name="grasp-bilateral",
+        seed_ref="seed 001 7.3, Fig. 15",
+        summary="the operator squeezes the master; the handle displays beta x the estimate",
+        params={
+            "beta": Param(12.0, 0.0, 34.0, "1", "haptic gain beta"),
+            "angle_deg": Param(25.0, 5.0, 50.0, "deg", "opening at the sensor"),
+            "duration_s": Param(8.0, 2.0, 60.0, "s", "duration of the squeezes"),
+        },
+        paper={"rmse_estimation_mnm": 6.0, "display_ratio": 12.0},
+        run=run_bilateral,
+        fast={"duration_s": 3.0},
+    ),
+]
+
+
+def _hold_grasp(beta: float, duration_s: float, progress: Progress) -> np.ndarray:
+    """Hold a Table 3 organ (K_o) at 25 deg with a constant grip at ``beta``; the master's
+    displacement x_m over time (the loop's oscillation shows there first)."""
+    x_c = gm.piston_position(math.radians(25.0))
+    env = Environment(
+        gripper_object=GripperObject(enabled=True, contact_x_s_m=x_c, stiffness_nm_per_m=60.2),
+        hand=OperatorHand(enabled=True),
+    )
+    plant = make_plant(env)
+    slave = SlaveController(plant.nominal)
+    master = MasterController(plant.nominal)
+    master.beta = beta
+    alpha = plant.nominal.grasper.alpha_1
+    u = np.full(11, 5.0)
+    x_m: list[float] = []
+
+    def control(t: float, f: SensorFrame) -> np.ndarray:
+        plant.set_hand_grip(0.8 if t > 0.3 else 0.3)
+        x_sr = alpha * master.filtered_x_m(f.master_encoder_m)
+        u[9] = slave.step(f.grasper_encoder_m, f.pressure_gauge_pa, x_sr)
+        u[10] = master.step(f.master_encoder_m, f.pressure_gauge_pa, slave.tau_ext_nm)
+        return u
+
+    def record(t: float, f: SensorFrame) -> None:
+        x_m.append(plant.truth().master_x_m_m)
+
+    run_loop(plant, duration_s, control, record, progress)
+    return np.array(x_m)
+
+
+def growth_rate_per_s(x: np.ndarray, start_s: float, window_s: float = 1.0, tick_s: float = 1e-3) -> float:
+    """Slope of the log of the windowed rms oscillation of ``x`` (detrended per window) from
+    ``start_s`` on: > 0 grows, < 0 decays, about 0 a steady (friction) limit cycle."""
+    w = round(window_s / tick_s)
+    first = round(start_s / tick_s)
+    rms = []
+    for k in range(first, len(x) - w + 1, w):
+        seg = x[k : k + w]
+        t = np.arange(w)
+        seg = seg - np.polyval(np.polyfit(t, seg, 1), t)
+        rms.append(max(float(np.sqrt(np.mean(seg * seg))), 1e-12))
+    times = window_s * np.arange(len(rms))
+    return float(np.polyfit(times, np.log(rms), 1)[0])
+
+
+def run_stability(p: dict[str, float], progress: Progress) -> Outcome:
+    """The beta limit of the linearised loop, then the simulated loop at 0.9 and 1.1 times it."""
+    from pneuma.robot.control import stability
+
+    beta_max = stability.beta_limit(model="full")
+    beta_paper_model = stability.beta_limit(model="paper")
+    rates = []
+    for i, factor in enumerate((0.9, 1.1)):
+
+        def sub(frac: float, i: int = i) -> None:
+            progress((i + frac) / 2)
+
+        x = _hold_grasp(factor * beta_max, p["duration_s"], sub)
+        rates.append(growth_rate_per_s(x, start_s=2.0))
+    threshold = p["growth_threshold_per_s"]
+    return Outcome(
+        metrics={
+            "beta_max": beta_max,
+            "beta_max_without_valve_and_line": beta_paper_model,
+            "stable_at_0_9": bool(rates[0] < threshold),
+            "unstable_at_1_1": bool(rates[1] >= threshold),
+            "growth_at_0_9_per_s": rates[0],
+            "growth_at_1_1_per_s": rates[1],
+        },
+    )
+
+
+EXPERIMENTS.append(
+    Experiment(
+        name="haptic-stability",
+        seed_ref="seed 001 section 6, Table 3, Fig. 9",
+        summary="the haptic gain limit of the linearised bilateral loop, checked on the plant",
+        params={
+            "duration_s": Param(12.0, 4.0, 60.0, "s", "simulated hold at each gain"),
+            "growth_threshold_per_s": Param(
+                0.05, 0.0, 1.0, "1/s", "envelope growth above which the loop does not settle"
+            ),
+        },
+        paper={"beta_max": 34.5, "stable_at_0_9": True, "unstable_at_1_1": True},
+        run=run_stability,
+        fast={"duration_s": 6.0},
+    )
+)
