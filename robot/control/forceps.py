@@ -20,6 +20,8 @@ from pneuma.robot.model.params import NOMINAL, RobotParams
 F64 = NDArray[np.float64]
 PI_LIMIT_V = 4.0
 """Anti-windup bound of the force integrators (of the 5 V valve half-range)."""
+REST_S = 0.05
+"""A reference still for this long is at rest (a step's plateau), not passing a reversal."""
 
 
 @dataclass(frozen=True)
@@ -38,6 +40,11 @@ class ForcepsFriction:
         return ForcepsFriction(
             (f.C1_nm_s_per_rad, f.Cg_nm_s_per_rad, f.Cg_nm_s_per_rad), (f.D1_nm, f.Dg_nm, f.Dg_nm), f.mu_1
         )
+
+    def coulomb(self, direction: F64, q1_rad: float) -> F64:
+        """The Coulomb part of eq. (4) for a direction in [-1, 1] per joint."""
+        capstan = np.exp(2.0 * self.mu_1 * abs(q1_rad))
+        return np.asarray(self.D_nm) * np.asarray(direction) * np.array([1.0, capstan, capstan])
 
     def torque(self, phi_dot: F64, q1_rad: float, deadband_rad_s: float) -> F64:
         """Z of eq. (4): C phi' + D sgn(phi') (times exp(2 mu |q1|) on the fingers)."""
@@ -77,17 +84,22 @@ class ForcepsController:
         self.Kpd = np.asarray(g.Kpd_nm_s_per_rad)
         self.force_pi = PI(g.Kap_v_per_n, g.Kai_v_per_n_s, dt_s, 3, PI_LIMIT_V)
         self.velocity = Differentiator(g.velocity_filter_hz, dt_s, 3)
+        self.observer_velocity = Differentiator(g.observer_velocity_filter_hz, dt_s, 3)
         self.observer_lp = LowPass(g.observer_filter_hz, dt_s, 3)
         self.friction_compensation = friction_compensation
         self.deadband = g.friction_deadband_rad_s
+        self.error_band = g.friction_error_band_rad
+        self._still_s = np.zeros(3)
         self.phi_ref_prev: F64 | None = None
         self.estimate = ForcepsEstimate(np.zeros(3), fm.tip_force(np.zeros(2), np.zeros(2)), 0.0)
 
     def reset(self) -> None:
         self.force_pi.reset()
         self.velocity.reset()
+        self.observer_velocity.reset()
         self.observer_lp.reset()
         self.phi_ref_prev = None
+        self._still_s[:] = 0.0
 
     def measured_torque(self, p_gauge: F64) -> F64:
         """Driving torques tau_phi of the mechanical joints from the pressures, eq. (3)."""
@@ -106,10 +118,19 @@ class ForcepsController:
         self.phi_ref_prev = phi_ref
         tau_ref = self.Kpp * (phi_ref - phi) + self.Kpd * (phi_ref_dot - phi_dot)
         if self.friction_compensation:
-            tau_ref += self.friction.torque(phi_ref_dot, float(q[0]), self.deadband)
+            # eq. (4) on the reference velocity; with the reference at rest, the direction the
+            # error asks for, so that a small step breaks the joint free (1 deg steps, seed 000 4.1)
+            moving = np.abs(phi_ref_dot) > self.deadband
+            self._still_s = np.where(moving, 0.0, self._still_s + self.dt_s)
+            at_rest = self._still_s > REST_S  # a step's plateau, not the reversal of a sinusoid
+            error_dir = np.clip((phi_ref - phi) / self.error_band, -1, 1)
+            direction = np.where(at_rest, error_dir, np.where(moving, np.sign(phi_ref_dot), 0.0))
+            tau_ref += self.friction.torque(phi_ref_dot, float(q[0]), np.inf) + self.friction.coulomb(
+                direction, float(q[0])
+            )
         f_ref = fm.cylinder_force_from_tau_phi(tau_ref, self.p.forceps)  # eq. (3) inverted
         f = forceps_cylinder_force(p_gauge, self.p)
-        self._observe(phi, phi_dot, q, f)
+        self._observe(phi, self.observer_velocity(phi), q, f)
         return to_volts(self.force_pi(f_ref - f))
 
     def _observe(self, phi: F64, phi_dot: F64, q: F64, f_cyl: F64) -> None:

@@ -7,6 +7,7 @@ joint; the force loops output valve volts about the 5 V centre.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from pneuma.robot.model._param import SEED_ARM, SEED_FORCEPS, SEED_GRASPER, group, param
@@ -53,7 +54,19 @@ class ForcepsGains:
     friction_deadband_rad_s: float = param(
         0.05, f"not given: below this reference speed eq. (4)'s sgn is taken as 0 ({SEED_FORCEPS} 5)"
     )
-    velocity_filter_hz: float = param(15.0, "not given: filter of the differentiated potentiometers")
+    friction_error_band_rad: float = param(
+        math.radians(0.3),
+        "not given: with the reference at rest the Coulomb compensation follows the error's sign, "
+        "fully beyond 0.3 deg (a fraction of the 1 deg resolution of seed 000 4.1)",
+    )
+    velocity_filter_hz: float = param(
+        60.0,
+        "not given: filter of the differentiated potentiometers for the D term, well above the 16 Hz "
+        "the fingers' loop rings at with a slower one",
+    )
+    observer_velocity_filter_hz: float = param(
+        5.0, "not given: the observer's friction term (eq. (4)) uses a quieter velocity than the D term"
+    )
     observer_filter_hz: float = param(
         5.0, "not given: low-pass of the force observer, eq. (5), against pressure noise"
     )
