@@ -22,6 +22,8 @@ PI_LIMIT_V = 4.0
 """Anti-windup bound of the force integrators (of the 5 V valve half-range)."""
 REST_S = 0.05
 """A reference still for this long is at rest (a step's plateau), not passing a reversal."""
+STUCK_RAD_S = 1.0
+"""The breakaway push fades out as the (5 Hz filtered) joint speed rises to this."""
 
 
 @dataclass(frozen=True)
@@ -89,6 +91,7 @@ class ForcepsController:
         self.friction_compensation = friction_compensation
         self.deadband = g.friction_deadband_rad_s
         self.error_band = g.friction_error_band_rad
+        self.error_dead = g.friction_error_deadzone_rad
         self._still_s = np.zeros(3)
         self.phi_ref_prev: F64 | None = None
         self.estimate = ForcepsEstimate(np.zeros(3), fm.tip_force(np.zeros(2), np.zeros(2)), 0.0)
@@ -113,30 +116,45 @@ class ForcepsController:
         phi = self.measured_phi(pot_m)
         q = fm.q_from_phi(phi)
         phi_dot = self.velocity(phi)
+        phi_dot_slow = self.observer_velocity(phi)
         phi_ref = fm.phi_from_q(q_ref)
         phi_ref_dot = np.zeros(3) if self.phi_ref_prev is None else (phi_ref - self.phi_ref_prev) / self.dt_s
         self.phi_ref_prev = phi_ref
         tau_ref = self.Kpp * (phi_ref - phi) + self.Kpd * (phi_ref_dot - phi_dot)
+        hold = np.zeros(3)
         if self.friction_compensation:
             # eq. (4) on the reference velocity; with the reference at rest, the direction the
             # error asks for, so that a small step breaks the joint free (1 deg steps, seed 000 4.1)
             moving = np.abs(phi_ref_dot) > self.deadband
             self._still_s = np.where(moving, 0.0, self._still_s + self.dt_s)
-            at_rest = self._still_s > REST_S  # a step's plateau, not the reversal of a sinusoid
-            error_dir = np.clip((phi_ref - phi) / self.error_band, -1, 1)
+            # a step's plateau (not the reversal of a sinusoid), with the joint stuck: a push to
+            # break it free, withdrawn as soon as it moves so that it does not hunt
+            at_rest = self._still_s > REST_S
+            e = phi_ref - phi
+            error_dir = np.sign(e) * np.clip(
+                (np.abs(e) - self.error_dead) / (self.error_band - self.error_dead), 0, 1
+            )
+            error_dir *= np.clip(1.0 - np.abs(phi_dot_slow) / STUCK_RAD_S, 0.0, 1.0)  # withdrawn once moving
             direction = np.where(at_rest, error_dir, np.where(moving, np.sign(phi_ref_dot), 0.0))
+            hold = np.where(at_rest, self.friction.coulomb(error_dir, float(q[0])), 0.0)
             tau_ref += self.friction.torque(phi_ref_dot, float(q[0]), np.inf) + self.friction.coulomb(
                 direction, float(q[0])
             )
         f_ref = fm.cylinder_force_from_tau_phi(tau_ref, self.p.forceps)  # eq. (3) inverted
         f = forceps_cylinder_force(p_gauge, self.p)
-        self._observe(phi, self.observer_velocity(phi), q, f)
+        self._observe(phi, phi_dot_slow, q, f, hold)
         return to_volts(self.force_pi(f_ref - f))
 
-    def _observe(self, phi: F64, phi_dot: F64, q: F64, f_cyl: F64) -> None:
-        """External force observer, eq. (5)-(9): tau_phi_ext = tau_phi - Z."""
+    def _observe(self, phi: F64, phi_dot: F64, q: F64, f_cyl: F64, hold: F64) -> None:
+        """External force observer, eq. (5)-(9): tau_phi_ext = tau_phi - Z.
+
+        A joint held still against its static friction is pushed by the compensation ``hold``;
+        while it does not move, that push is what its friction takes, so Z counts it.
+        """
         tau_phi = fm.tau_phi_from_cylinder_force(f_cyl, self.p.forceps)  # eq. (3)
         z = self.friction.torque(phi_dot, float(q[0]), self.deadband)  # eq. (4)
+        still = np.abs(phi_dot) <= self.deadband
+        z = np.where(still, z + hold, z)
         tau_phi_ext = self.observer_lp(tau_phi - z)  # eq. (5)
         tau_q_ext = fm.tau_q_from_tau_phi(tau_phi_ext)  # eq. (6)-(7)
         self.estimate = ForcepsEstimate(

@@ -55,9 +55,14 @@ class ForcepsGains:
         0.05, f"not given: below this reference speed eq. (4)'s sgn is taken as 0 ({SEED_FORCEPS} 5)"
     )
     friction_error_band_rad: float = param(
-        math.radians(0.3),
+        math.radians(0.6),
         "not given: with the reference at rest the Coulomb compensation follows the error's sign, "
-        "fully beyond 0.3 deg (a fraction of the 1 deg resolution of seed 000 4.1)",
+        "fully beyond 0.6 deg (below the 1 deg resolution of seed 000 4.1)",
+    )
+    friction_error_deadzone_rad: float = param(
+        math.radians(0.15),
+        "not given: and stops within 0.15 deg of the target, where pushing by the Coulomb level "
+        "would make the joint hunt about its setpoint against the static friction",
     )
     velocity_filter_hz: float = param(
         60.0,
