@@ -263,7 +263,7 @@ def build_tables(p: RobotParams, env: Environment) -> tuple[NDArray[np.float64],
         v.leakage_fraction_1,
     )
     G[G_WN], G[G_ZETA] = 2 * math.pi * v.spool_natural_hz, v.spool_damping_1
-    P[:6, K_C] = pn.arm.valve_conductance_m3_per_s_pa
+    P[:6, K_C] = np.asarray(pn.arm.valve_conductance_m3_per_s_pa)
     P[6:9, K_C] = pn.forceps.valve_conductance_m3_per_s_pa
     P[9:, K_C] = pn.grasper.valve_conductance_m3_per_s_pa
     ms, geo = p.arm.masses, p.arm.geometry

@@ -19,6 +19,8 @@ from pneuma.robot.model.params.pneumatics import Cylinder
 
 F64 = NDArray[np.float64]
 PI_LIMIT_V = 4.0
+FRICTION_DEADBAND_RAD_S = 0.005
+"""Below this reference speed the Coulomb feedforward is off (a joint meant to be still)."""
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,7 @@ class ArmController:
         inertia: YawInertiaModel | None = None,
         gravity_compensation: bool = True,
         with_instrument: bool = True,
+        friction_compensation: bool = True,
     ) -> None:
         g = params.gains.arm
         self.p = params
@@ -74,6 +77,11 @@ class ArmController:
         self.Kb = g.yaw_Kb_v_s_per_rad
         self.gravity_compensation = gravity_compensation
         self.with_instrument = with_instrument
+        self.friction_compensation = friction_compensation
+        dyn = params.dynamics.arm
+        self.coulomb = np.asarray(dyn.coulomb_nm)
+        self.viscous = np.asarray(dyn.viscous_nm_s_per_rad)
+        self.viscous[0] = 0.0  # the yaw's B is inside the variable gain of eq. (28)
         pn = params.pneumatics.arm
         drives = params.arm.drives
         self._cranks = {1: drives.J1, 2: drives.J2, 4: drives.J4}
@@ -101,6 +109,11 @@ class ArmController:
         tau_ref = Kpp * (q_ref - q) + Kpd * (qd_ref - qd)
         if self.gravity_compensation:
             tau_ref += am.gravity_feedforward(q, self.p.arm, self.with_instrument)  # eq. (18)-(19)
+        if self.friction_compensation:
+            # the compensation seed 002 4.3 proposes for the lag of q3: Coulomb and viscous
+            # friction of the nominal model, on the reference velocity
+            sgn = np.where(np.abs(qd_ref) > FRICTION_DEADBAND_RAD_S, np.sign(qd_ref), 0.0)
+            tau_ref += self.coulomb * sgn + self.viscous * qd_ref
         effort_ref = tau_ref.copy()
         for i, crank in self._cranks.items():
             effort_ref[i] = tau_ref[i] / am.drive_jacobian(float(q[i]), crank)  # eq. (11)

@@ -123,7 +123,7 @@ def test_mismatch_perturbs_physical_parameters_by_at_most_its_scale() -> None:
     assert plant.params.forceps.l2_m == NOMINAL.forceps.l2_m
     assert plant.params.sensors == NOMINAL.sensors
     # the kernel runs on the perturbed values
-    assert plant.P[0, lay.K_C] == plant.params.pneumatics.arm.valve_conductance_m3_per_s_pa
+    assert plant.P[0, lay.K_C] == plant.params.pneumatics.arm.valve_conductance_m3_per_s_pa[0]
     assert plant.P[9, lay.K_C] == plant.params.pneumatics.grasper.valve_conductance_m3_per_s_pa
 
 

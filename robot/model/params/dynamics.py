@@ -27,8 +27,9 @@ class ArmDynamics:
         "low-friction cylinders through the slider cranks",
     )
     viscous_nm_s_per_rad: tuple[float, ...] = param(
-        (0.17, 0.05, 0.05, 0.01, 0.005, 0.002),
-        f"J0: B of {SEED_ARM} Table 2; the rest not given, scaled with the joints' sizes",
+        (0.17, 0.05, 0.05, 0.03, 0.005, 0.02),
+        f"J0: B of {SEED_ARM} Table 2; the rest not given: the cylinders' (J1, J2, J4) scaled with "
+        "their size, the small vane motors' (J3, J5) dominated by their vanes' seal drag",
     )
     static_ratio_1: float = param(
         1.3, "not given: breakaway friction 30 % above the Coulomb level, typical of seals"

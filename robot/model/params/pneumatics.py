@@ -78,11 +78,12 @@ class Tube:
 @dataclass(frozen=True)
 class ArmPneumatics:
     supply_gauge_pa: float = param(600e3, f"{SEED_ARM} 3.3: P_s = 600 kPa")
-    valve_conductance_m3_per_s_pa: float = param(
-        3.9e-9,
-        f"{SEED_ARM} names no valve; for its 16 mm, 60 mm stroke cylinders an MPYE-5-1/8-LF "
-        f"(350 l/min catalogue), with the losses {SEED_GRASPER} Table 3 shows for the M5: 3.5 x "
-        "1.12e-9. With the M5's flow the J2 force loop of Table 1 is as slow as its position loop",
+    valve_conductance_m3_per_s_pa: tuple[float, ...] = param(
+        (3.9e-9, 3.9e-9, 3.9e-9, 3.9e-9, 3.9e-9, 1.12e-9),
+        f"{SEED_ARM} names no valve. J0-J4: an MPYE-5-1/8-LF (350 l/min catalogue) with the losses "
+        f"{SEED_GRASPER} Table 3 shows for the M5, 3.5 x 1.12e-9 (with the M5's flow their force "
+        "loops of Table 1 are as slow as their position loops); the small roll vane J5: the M5 of "
+        "seed 001 (a bigger valve makes it a velocity source of hundreds of rad/s per volt)",
     )
     J0: VaneMotor = param(
         VaneMotor(3.5e-6, _deg(200)[0], 1.0e-6),
