@@ -339,7 +339,12 @@ EXPERIMENTS.append(
         params={
             "duration_s": Param(12.0, 4.0, 60.0, "s", "simulated hold at each gain"),
             "growth_threshold_per_s": Param(
-                0.05, 0.0, 1.0, "1/s", "envelope growth above which the loop does not settle"
+                0.01,
+                0.0,
+                1.0,
+                "1/s",
+                "envelope growth above which the loop does not settle (the slave's stick-slip keeps a "
+                "small limit cycle at any gain, so the test is growth, not silence)",
             ),
         },
         paper={"beta_max": 34.5, "stable_at_0_9": True, "unstable_at_1_1": True},
