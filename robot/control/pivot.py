@@ -45,6 +45,10 @@ class PivotServo:
         return None
 
     def step(self) -> F64:
-        """The joint setpoints for this tick: toward the goal within the velocity limits."""
-        self.q_cmd = self.q_cmd + np.clip(self.q_goal - self.q_cmd, -self.max_step, self.max_step)
+        """The joint setpoints for this tick: toward the goal within the velocity limits, all
+        joints scaled together."""
+        delta = self.q_goal - self.q_cmd
+        # one factor for all joints, so that a limited step stays on the path through the RCM
+        worst = float(np.max(np.abs(delta) / self.max_step))  # ticks the slowest joint needs
+        self.q_cmd = self.q_cmd + (delta if worst <= 1.0 else delta / worst)
         return self.q_cmd.copy()

@@ -5,9 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from pneuma.robot.control.calibration import identify_forceps_friction
 from pneuma.robot.control.forceps import ForcepsController
 from pneuma.robot.experiments.rig import make_plant, run_loop
 from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
+from pneuma.sim.plant import Plant
 from pneuma.sim.sensors import SensorFrame
 from pneuma.sim.world import Environment, ForcepsJig, GraspJig
 
@@ -22,10 +24,20 @@ def _valves() -> np.ndarray:
     return np.full(11, 5.0)
 
 
+def _controller(p: dict[str, float], plant: Plant) -> ForcepsController:
+    """The forceps controller, with the friction model of Table 1 (``identify`` 0) or, as the seed
+    did to obtain Table 1, identified first on this same instrument, off the jig (``identify`` 1)."""
+    if not p["identify"]:
+        return ForcepsController(plant.nominal)
+    bench = make_plant(seed=plant.mismatch.seed)  # the same robot, free of any jig
+    friction = identify_forceps_friction(bench.step, bench.read(), bench.nominal)
+    return ForcepsController(plant.nominal, friction=friction)
+
+
 def run_tracking(p: dict[str, float], progress: Progress) -> Outcome:
     """q1 and q2 sinusoids together (seed 000 4.1, Fig. 7)."""
     plant = make_plant()
-    ctrl = ForcepsController(plant.nominal)
+    ctrl = _controller(p, plant)
     A = math.radians(p["amplitude_deg"])
     u = _valves()
 
@@ -67,7 +79,7 @@ def run_tracking(p: dict[str, float], progress: Progress) -> Outcome:
 def run_steps(p: dict[str, float], progress: Progress) -> Outcome:
     """A staircase reference, one step a second, on q1 or q2 (seed 000 4.1, Fig. 8)."""
     plant = make_plant()
-    ctrl = ForcepsController(plant.nominal)
+    ctrl = _controller(p, plant)
     step = math.radians(p["step_deg"])
     joint = int(p["joint"]) - 1
     n_steps = int(p["steps"])
@@ -112,7 +124,7 @@ def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
         normal = (0.0, 0.0, 1.0) if axis == "z" else (0.0, 1.0, 0.0)
         env = Environment(forceps_jig=ForcepsJig(enabled=True, normal=normal))
     plant = make_plant(env)
-    ctrl = ForcepsController(plant.nominal)
+    ctrl = _controller(p, plant)
     A = math.radians(p["amplitude_deg"])
     u = _valves()
     opening0 = math.radians(20.0)
@@ -178,8 +190,14 @@ def run_force_grasp(p: dict[str, float], progress: Progress) -> Outcome:
     return _force_run(p, progress, "grasp")
 
 
+IDENTIFY = Param(
+    1, 0, 1, "1", "1: identify the friction model first (seed 000 3.2); 0: use Table 1", integer=True
+)
+
+
 def _force_params(freq: float) -> dict[str, Param]:
     return {
+        "identify": IDENTIFY,
         "amplitude_deg": Param(30.0, 5.0, 60.0, "deg", "sinusoid amplitude"),
         "freq_hz": Param(freq, 0.05, 2.0, "Hz", "sinusoid frequency"),
         "periods": Param(2.0, 0.5, 20.0, "1", "how many periods to run"),
@@ -192,6 +210,7 @@ EXPERIMENTS = [
         seed_ref="seed 000 4.1, Fig. 7",
         summary="q1 and q2 follow 60 deg sinusoids at 0.4 and 0.5 Hz together",
         params={
+            "identify": IDENTIFY,
             "amplitude_deg": Param(60.0, 1.0, 90.0, "deg", "amplitude of both sinusoids"),
             "freq_q1_hz": Param(0.4, 0.05, 2.0, "Hz", "q1 frequency"),
             "freq_q2_hz": Param(0.5, 0.05, 2.0, "Hz", "q2 frequency"),
@@ -206,13 +225,14 @@ EXPERIMENTS = [
         seed_ref="seed 000 4.1, Fig. 8",
         summary="a staircase reference, one step per second: the position resolution",
         params={
+            "identify": IDENTIFY,
             "step_deg": Param(1.0, 0.1, 10.0, "deg", "step height"),
             "joint": Param(1, 1, 2, "1", "which joint, q1 or q2", integer=True),
             "steps": Param(8, 2, 30, "1", "number of steps", integer=True),
         },
         paper={"steady_error_max_deg": 1.0, "resolved": True},
         run=run_steps,
-        fast={"steps": 3},
+        fast={"steps": 3, "identify": 0},
     ),
     Experiment(
         name="force-z",
@@ -221,7 +241,7 @@ EXPERIMENTS = [
         params=_force_params(0.2),
         paper={"max_error_n": 0.48, "mean_error_n": 0.16, "error_ratio": 0.2},
         run=run_force_z,
-        fast={"periods": 1.0},
+        fast={"periods": 1.0, "identify": 0},
     ),
     Experiment(
         name="force-y",
@@ -230,7 +250,7 @@ EXPERIMENTS = [
         params=_force_params(0.3),
         paper={"max_error_n": 1.0, "mean_error_n": 0.40, "error_ratio": 0.2},
         run=run_force_y,
-        fast={"periods": 1.0},
+        fast={"periods": 1.0, "identify": 0},
     ),
     Experiment(
         name="force-grasp",
@@ -239,6 +259,6 @@ EXPERIMENTS = [
         params=_force_params(0.3),
         paper={"max_error_n": 0.60, "mean_error_n": 0.17, "error_ratio": 0.2},
         run=run_force_grasp,
-        fast={"periods": 1.0},
+        fast={"periods": 1.0, "identify": 0},
     ),
 ]
