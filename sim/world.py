@@ -66,7 +66,7 @@ class AbdominalWall:
     enabled: bool = False
     rcm_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     stiffness_n_per_m: float = 300.0
-    update_period_s: float = 0.005
+    update_period_s: float = 0.001
 
 
 @dataclass(frozen=True)

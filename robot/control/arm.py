@@ -94,8 +94,13 @@ class ArmController:
         self.velocity.reset()
         self.q_ref_prev = None
 
-    def step(self, q_rad: F64, p_gauge: F64, q_ref: F64, qd_ref: F64 | None = None) -> F64:
-        """Valve voltages for J0..J5 tracking ``q_ref`` (and ``qd_ref``, default its difference)."""
+    def step(
+        self, q_rad: F64, p_gauge: F64, q_ref: F64, qd_ref: F64 | None = None, compliant: bool = False
+    ) -> F64:
+        """Valve voltages for J0..J5 tracking ``q_ref`` (and ``qd_ref``, default its difference).
+
+        ``compliant``: no position feedback, the gravity feedforward alone (hand guiding).
+        """
         q = np.asarray(q_rad, dtype=float)
         qd = self.velocity(q)
         if qd_ref is None:
@@ -105,11 +110,13 @@ class ArmController:
         if self.variable_yaw_gain:
             inertia = self.inertia.inertia(float(q[1]), float(q[2]))  # eq. (26)
             Kpp[0], Kpd[0] = variable_yaw_gains(inertia, self.omega_n, self.zeta, self.inertia.B_nm_s_per_rad)
+        if compliant:
+            Kpp, Kpd = np.zeros(6), np.zeros(6)
         self.gains_used = (Kpp, Kpd)
         tau_ref = Kpp * (q_ref - q) + Kpd * (qd_ref - qd)
         if self.gravity_compensation:
             tau_ref += am.gravity_feedforward(q, self.p.arm, self.with_instrument)  # eq. (18)-(19)
-        if self.friction_compensation:
+        if self.friction_compensation and not compliant:
             # the compensation seed 002 4.3 proposes for the lag of q3: Coulomb and viscous
             # friction of the nominal model, on the reference velocity
             sgn = np.where(np.abs(qd_ref) > FRICTION_DEADBAND_RAD_S, np.sign(qd_ref), 0.0)

@@ -19,6 +19,7 @@ Vec = NDArray[np.float64]
 
 J_LINK = np.array([[1.0, 0.0, 0.0], [0.0, 0.5, 0.5], [0.0, 1.0, -1.0]])
 """q = J_link phi, seed 000 eq. (1)."""
+J_LINK_INV = np.linalg.inv(J_LINK)
 J_LINK_INV_T = np.linalg.inv(J_LINK.T)
 """tau_q = (J_link^T)^-1 tau_phi, seed 000 eq. (6): [[1, 0, 0], [0, 1, 1], [0, 1/2, -1/2]]."""
 
@@ -29,7 +30,7 @@ def J_x(p: ForcepsParams = NOMINAL.forceps) -> Vec:
 
 
 def phi_from_q(q: Vec) -> Vec:
-    return np.asarray(np.linalg.solve(J_LINK, np.asarray(q, dtype=np.float64)))
+    return np.asarray(J_LINK_INV @ np.asarray(q, dtype=np.float64))
 
 
 def q_from_phi(phi: Vec) -> Vec:
@@ -46,7 +47,8 @@ def x_from_phi(phi: Vec, p: ForcepsParams = NOMINAL.forceps) -> Vec:
 
 def tau_phi_from_cylinder_force(f_cyl_n: Vec, p: ForcepsParams = NOMINAL.forceps) -> Vec:
     """Mechanical joint torques from cylinder forces, seed 000 eq. (3): tau_phi = (J_x^T)^-1 f."""
-    return np.asarray(np.linalg.solve(J_x(p).T, np.asarray(f_cyl_n, dtype=np.float64)))
+    # J_x is diagonal (1/r): its inverse transpose is diag(r)
+    return np.asarray(np.asarray(f_cyl_n, dtype=np.float64) * np.array([p.r1_m, p.rgL_m, p.rgR_m]))
 
 
 def cylinder_force_from_tau_phi(tau_phi_nm: Vec, p: ForcepsParams = NOMINAL.forceps) -> Vec:

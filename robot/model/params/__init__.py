@@ -36,6 +36,7 @@ from pneuma.robot.model.params.gains import GainParams
 from pneuma.robot.model.params.grasper import GrasperParams, MasterHandleParams, SlaveGripperParams
 from pneuma.robot.model.params.pivot import PivotParams
 from pneuma.robot.model.params.pneumatics import PneumaticParams
+from pneuma.robot.model.params.safety import SafetyParams
 from pneuma.robot.model.params.sensors import SensorParams
 
 
@@ -51,6 +52,7 @@ class RobotParams:
     dynamics: DynamicsParams = group(DynamicsParams)
     sensors: SensorParams = group(SensorParams)
     gains: GainParams = group(GainParams)
+    safety: SafetyParams = group(SafetyParams)
 
 
 NOMINAL = RobotParams()
@@ -73,6 +75,7 @@ __all__ = [
     "PivotParams",
     "PneumaticParams",
     "RobotParams",
+    "SafetyParams",
     "SensorParams",
     "SlaveGripperParams",
     "SliderCrank",

@@ -1,0 +1,540 @@
+"""The robot core: operating states, modes, limits and watchdogs around the controllers.
+
+Thread-safe: commands may arrive from network threads while the loop calls :meth:`RobotCore.tick`;
+one lock serialises them. Every command returns a :class:`Result` (ok, or the reason it was
+refused). Nothing here knows Zenoh.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from pneuma.robot.control.actuation import arm_drive_effort
+from pneuma.robot.control.arm import ArmController
+from pneuma.robot.control.forceps import ForcepsController
+from pneuma.robot.control.grasper import MasterController, SlaveController
+from pneuma.robot.control.stability import beta_limit
+from pneuma.robot.model import arm as am
+from pneuma.robot.model import forceps as fm
+from pneuma.robot.model import pivot as pv
+from pneuma.robot.model.params import NOMINAL, RobotParams
+from pneuma.robot.protocol import Instrument, Mode, State
+from pneuma.robot.runtime.io import SAFE_VOLTS, RobotIO
+from pneuma.robot.runtime.states import transition
+from pneuma.sim.sensors import SensorFrame
+
+F64 = NDArray[np.float64]
+IK_EVERY_TICKS = 5
+"""Pivot setpoints are solved by the inverse kinematics at 200 Hz and interpolated in joint space
+between (the solver takes about 0.5 ms; 5 ms of motion at the rate limits stays within 0.1 mm of
+the RCM)."""
+
+
+MAX_IK_JUMP_RAD = 0.1
+"""A pivot step whose joint solution moves any joint more than this in one solve (5 ms) is a
+branch change of the inverse kinematics, not motion: refused, the arm holds."""
+
+
+@dataclass(frozen=True)
+class Result:
+    ok: bool
+    reason: str = ""
+
+
+OK = Result(True)
+
+
+@dataclass
+class Snapshot:
+    """What the node publishes after a tick (copies; safe to read from another thread)."""
+
+    stamp: float
+    state: State
+    mode: Mode
+    faults: list[str]
+    last_event: str
+    haptic_gain: float
+    haptic_gain_max: float
+    instrument: Instrument
+    rcm: F64 | None
+    register_allowed: Result
+    commanders: list[str]
+    q: F64
+    qd: F64
+    effort: F64
+    q_setpoint: F64
+    p_tip: F64
+    R_tip: F64
+    pivot_measured: F64 | None
+    pivot_setpoint: F64 | None
+    rcm_error_m: float
+    forceps_q: F64
+    tip_force: F64
+    tip_force_valid: NDArray[np.bool_]
+    grasp_force: float
+    grasp_torque_nm: float
+    displayed_torque_nm: float
+    pressures: F64
+    events: list[tuple[str, str]] = field(default_factory=list)
+
+
+class RobotCore:
+    def __init__(
+        self,
+        io: RobotIO,
+        params: RobotParams = NOMINAL,
+        instrument: Instrument = Instrument.WRIST_FORCEPS,
+        rate_hz: float = 1000.0,
+    ) -> None:
+        self.io = io
+        self.p = params
+        self.s = params.safety
+        self.instrument = instrument
+        self.dt_s = 1.0 / rate_hz
+        self.lock = threading.RLock()
+        self.arm = ArmController(params, self.dt_s)
+        self.forceps = ForcepsController(params, self.dt_s)
+        self.slave = SlaveController(params, self.dt_s)
+        self.master = MasterController(params, self.dt_s)
+        self.beta_max = beta_limit(params)
+        self.master.beta = min(params.gains.grasper.beta_default_1, self.beta_max)
+        self.state = State.DISABLED
+        self.mode = Mode.HOLD
+        self.faults: list[str] = []
+        self.last_event = "started"
+        self.events: list[tuple[str, str]] = []
+        self.rcm: F64 | None = None
+        self.commanders: set[str] = set()
+        self.time_s = 0.0
+        self.frame: SensorFrame | None = None
+        self._last_frame_time = 0.0
+        self._last_seq = -1
+        self.q = np.array(params.pivot.nominal_joints_rad)
+        self.qd = np.zeros(6)
+        self.q_hold = self.q.copy()
+        self.q_cmd = self.q.copy()
+        self.q_goal = self.q.copy()
+        self.forceps_hold = np.zeros(3)
+        self.forceps_phi = np.zeros(3)
+        self.slave_hold = params.grasper.slave.x_s_max_m / 2.0
+        self.pivot_target: F64 | None = None  # the latest accepted stream setpoint
+        self.pivot_cmd: F64 | None = None  # the rate-limited one the IK follows
+        self.last_servo_time: float | None = None
+        self._limit_note = ""
+        self.still_s = 0.0
+        self.track_bad_s = np.zeros(6)
+        self.grip = 0.0
+        self.volts = SAFE_VOLTS.copy()
+        self.ticks = 0
+
+    # ------------------------------------------------------------------------------ commands
+    def _event(self, kind: str, detail: str = "") -> None:
+        self.last_event = kind
+        self.events.append((kind, detail))
+
+    def command(self, verb: str) -> Result:
+        """enable, disable, pause, resume: CRTK transitions, refused with the reason."""
+        with self.lock:
+            if verb == "enable" and self.state == State.FAULT:
+                active = self._fault_causes()
+                if active:
+                    why = "; ".join(active)
+                    return Result(False, f"cannot enable: the fault's cause is still there: {why}")
+            target = transition(verb, self.state)
+            if not isinstance(target, State):
+                return Result(False, target)
+            if target != self.state or verb == "enable":
+                if verb == "enable" and self.state != State.ENABLED:
+                    self._enter_hold()
+                    self.faults = []
+                self.state = target
+                self._event(verb)
+            return OK
+
+    def estop(self) -> Result:
+        """Vent to the safe state at once, whatever the mode; leaves FAULT by an explicit enable."""
+        with self.lock:
+            self.state = State.FAULT
+            self.faults = ["estop"]
+            self.mode = Mode.HOLD
+            self.pivot_target = None
+            self._event("estop")
+            return OK
+
+    def set_mode(self, mode: Mode) -> Result:
+        with self.lock:
+            if self.state != State.ENABLED:
+                return Result(False, f"mode changes need ENABLED; the robot is {self.state.value}")
+            if mode == Mode.PIVOT:
+                why = self._pivot_entry_refusal()
+                if why:
+                    return Result(False, why)
+                self.pivot_target = self._measured_pivot()
+                self.pivot_cmd = self.pivot_target.copy()
+                self.last_servo_time = None
+                self.q_goal = self.q_cmd.copy()
+            if mode == Mode.HOLD:
+                self._enter_hold()
+            if mode == Mode.HAND_GUIDE:
+                self.arm.reset()
+            self.mode = mode
+            self._event("mode", mode.value)
+            return OK
+
+    def register_rcm(self) -> Result:
+        with self.lock:
+            allowed = self.register_allowed()
+            if not allowed.ok:
+                return allowed
+            pose = am.forward(self.q, self.p.arm)
+            self.rcm = pose.p_base_tip.copy()  # seed 002 2.3: the tip, by eq. (1), is the RCM
+            if hasattr(self.io, "set_trocar"):
+                self.io.set_trocar(self.rcm)
+            self._event("rcm_registered", ", ".join(f"{v:.4f}" for v in self.rcm))
+            return OK
+
+    def register_allowed(self) -> Result:
+        if self.state != State.ENABLED:
+            return Result(False, f"registering the RCM needs ENABLED; the robot is {self.state.value}")
+        if self.mode not in (Mode.HOLD, Mode.HAND_GUIDE):
+            return Result(False, f"registering the RCM needs hold or hand-guide mode, not {self.mode.value}")
+        if self.still_s < self.s.still_time_s:
+            return Result(False, "the tool is moving: hold it still to register the RCM")
+        return OK
+
+    def set_haptic_gain(self, beta: float) -> Result:
+        with self.lock:
+            if not math.isfinite(beta) or beta < 0:
+                return Result(False, f"beta must be a finite number >= 0, got {beta}")
+            if beta > self.beta_max:
+                return Result(
+                    False,
+                    f"beta {beta:g} is above the stability limit {self.beta_max:.2f} "
+                    "of the bilateral loop (seed 001 section 6)",
+                )
+            self.master.beta = beta
+            self._event("haptic_gain", f"{beta:g}")
+            return OK
+
+    def set_grip(self, closure: float) -> Result:
+        with self.lock:
+            self.grip = closure
+            self.io.set_grip(closure)
+            return OK
+
+    def set_hand_guide_force(self, force: F64) -> Result:
+        with self.lock:
+            if self.io.kind != "sim":
+                return Result(False, "an applied hand-guiding force exists only in simulation")
+            self.io.set_hand_guide_force(np.asarray(force, dtype=float))
+            return OK
+
+    def servo_pivot(self, position: F64, now: float) -> Result:
+        """A streamed pivot setpoint: limited into the allowed set before it reaches a controller."""
+        with self.lock:
+            if self.state != State.ENABLED or self.mode != Mode.PIVOT:
+                return Result(
+                    False,
+                    f"servo_jp needs ENABLED in pivot mode; the robot is "
+                    f"{self.state.value} in {self.mode.value}",
+                )
+            target, note = self._limit_pivot(np.asarray(position, dtype=float))
+            self.pivot_target = target
+            self.last_servo_time = now
+            if note and note != self._limit_note:
+                self._event("setpoint_limited", note)
+            self._limit_note = note
+            return OK
+
+    def set_commanders(self, names: set[str]) -> None:
+        with self.lock:
+            lost = bool(self.commanders) and not names
+            self.commanders = set(names)
+            if lost:
+                self._event("commanders_lost")
+                self._stop_streaming("commanders_lost")
+
+    # ---------------------------------------------------------------------------- internals
+    def _enter_hold(self) -> None:
+        self.q_hold = self.q.copy()
+        self.q_cmd = self.q.copy()
+        self.q_goal = self.q.copy()
+        self.pivot_target = None
+        self.last_servo_time = None
+        self.arm.reset()
+
+    def _stop_streaming(self, why: str) -> None:
+        if self.state == State.ENABLED and self.mode != Mode.HOLD:
+            self.mode = Mode.HOLD
+            self._enter_hold()
+            self._event(why)
+
+    def _measured_pivot(self) -> F64:
+        assert self.rcm is not None
+        pose = am.forward(self.q, self.p.arm)
+        return pv.pivot_from_tip(self.rcm, pose.p_base_tip, pose.R_base_tip).as_array()
+
+    def _pivot_entry_refusal(self) -> str:
+        if self.rcm is None:
+            return "pivot mode needs a registered RCM (register_rcm in hold or hand-guide)"
+        now = pv.PivotPose.from_array(self._measured_pivot())
+        bad = [v for v in pv.pivot_limit_violations(now, self.p.pivot) if not v.startswith("depth")]
+        if bad:
+            return "the tool is outside the pivot limits about the RCM: " + "; ".join(bad)
+        return ""
+
+    def _limit_pivot(self, target: F64) -> tuple[F64, str]:
+        """Clamp into the pivot box and cone; below the minimum depth only insertion moves."""
+        lim = self.p.pivot
+        out = target.copy()
+        notes = []
+        for i, (lo, hi), name in (
+            (0, lim.yaw_range_rad, "yaw"),
+            (1, lim.pitch_range_rad, "pitch"),
+            (3, lim.roll_range_rad, "roll"),
+        ):
+            if not lo <= out[i] <= hi:
+                notes.append(f"{name} {out[i]:.3f} rad clamped to [{lo:.3f}, {hi:.3f}]")
+                out[i] = min(max(out[i], lo), hi)
+        cone = pv.cone_angle_rad(pv.PivotPose.from_array(out))
+        if cone > lim.cone_half_angle_rad:
+            k = lim.cone_half_angle_rad / cone
+            out[0] *= k
+            out[1] *= k
+            notes.append(
+                f"shaft {math.degrees(cone):.1f} deg brought inside the "
+                f"{math.degrees(lim.cone_half_angle_rad):.0f} deg cone"
+            )
+        d_lo, d_hi = 0.0, lim.depth_range_m[1]
+        if not d_lo <= out[2] <= d_hi:
+            notes.append(f"depth {out[2] * 1000:.1f} mm clamped to [0, {d_hi * 1000:.0f}] mm")
+            out[2] = min(max(out[2], d_lo), d_hi)
+        current = self.pivot_cmd if self.pivot_cmd is not None else out
+        if min(out[2], current[2]) < lim.depth_range_m[0]:
+            moved = not np.allclose(out[[0, 1, 3]], current[[0, 1, 3]], atol=1e-9)
+            if moved:
+                notes.append(
+                    f"pivoting needs {lim.depth_range_m[0] * 1000:.0f} mm of insertion: "
+                    "only the depth follows"
+                )
+            out[[0, 1, 3]] = current[[0, 1, 3]]
+        return out, "; ".join(notes)
+
+    def _fault_causes(self) -> list[str]:
+        """The fault conditions present now (checked on the latest frame)."""
+        f = self.frame
+        out = []
+        if f is None or self.time_s - self._last_frame_time > self.s.sensor_stale_s:
+            out.append("sensor_stale: no new sensor frame")
+            return out
+        if float(np.max(f.pressure_gauge_pa)) > self.s.pressure_max_gauge_pa:
+            i = int(np.argmax(np.max(f.pressure_gauge_pa, axis=1)))
+            out.append(
+                f"pressure_implausible: actuator {i} reads "
+                f"{float(np.max(f.pressure_gauge_pa[i])) / 1e3:.0f} kPa"
+            )
+        gap = np.abs(f.arm_encoder_rad - f.arm_pot_rad)
+        if float(np.max(gap)) > self.s.encoder_pot_disagreement_rad:
+            j = int(np.argmax(gap))
+            apart = math.degrees(gap[j])
+            out.append(f"encoder_pot_disagree: q{j} encoder and potentiometer {apart:.1f} deg apart")
+        return out
+
+    def _fault(self, causes: list[str]) -> None:
+        if self.state != State.FAULT:
+            self.state = State.FAULT
+            self.mode = Mode.HOLD
+            self.pivot_target = None
+            self._event("fault", "; ".join(causes))
+        for c in causes:
+            if c not in self.faults:
+                self.faults.append(c)
+
+    # ---------------------------------------------------------------------------------- tick
+    def tick(self, now: float) -> None:
+        """One control period: watchdogs, setpoints, limits, controllers, IO."""
+        with self.lock:
+            self.time_s = now
+            self.ticks += 1
+            # DISABLED: valves closed (the chambers keep their air); FAULT: the dump valve vents
+            idle = self.state in (State.DISABLED, State.FAULT)
+            vent = self.state == State.FAULT
+            if self.frame is not None:
+                causes = self._fault_causes()
+                if causes and self.state in (State.ENABLED, State.PAUSED):
+                    self._fault(causes)
+                    idle = vent = True
+                self._servo_watchdog(now)
+                self.volts = SAFE_VOLTS.copy() if idle else self._control(self.frame)
+            frame = self.io.exchange(SAFE_VOLTS if idle else self.volts, vent)
+            if frame is not None and frame.seq != self._last_seq:
+                self._last_seq = frame.seq
+                self._last_frame_time = now
+                self._update_measurements(frame)
+            if idle:
+                self._reset_controllers()
+
+    def _servo_watchdog(self, now: float) -> None:
+        if (
+            self.state == State.ENABLED
+            and self.mode == Mode.PIVOT
+            and self.last_servo_time is not None
+            and now - self.last_servo_time > self.s.servo_timeout_s
+        ):
+            self._stop_streaming("servo_timeout")
+
+    def _reset_controllers(self) -> None:
+        self.arm.reset()
+        self.forceps.reset()
+        self.slave.reset()
+        self.master.reset()
+        self.q_hold = self.q.copy()
+        self.q_cmd = self.q.copy()
+        self.forceps_hold = self.forceps_phi.copy()
+
+    def _update_measurements(self, f: SensorFrame) -> None:
+        q_new = f.arm_encoder_rad.copy()
+        self.qd = (q_new - self.q) / self.dt_s if self.frame is not None else np.zeros(6)
+        self.q = q_new
+        self.frame = f
+        fast = float(np.max(np.abs(self.arm.velocity.lp.y))) if self.arm.velocity.prev is not None else 0.0
+        self.still_s = self.still_s + self.dt_s if fast < self.s.still_speed_rad_s else 0.0
+        self.forceps_phi = self.forceps.measured_phi(f.forceps_pot_m)
+
+    def _arm_setpoint(self) -> tuple[F64, bool]:
+        if self.mode == Mode.HAND_GUIDE:
+            return self.q.copy(), True
+        if self.mode == Mode.PIVOT and self.pivot_target is not None and self.rcm is not None:
+            self._advance_pivot()
+        else:
+            self.q_goal = self.q_hold.copy()
+        step = np.asarray(self.p.arm.limits.qd_max_rad_s) * self.dt_s
+        delta = self.q_goal - self.q_cmd
+        worst = float(np.max(np.abs(delta) / step))
+        self.q_cmd = self.q_cmd + (delta if worst <= 1.0 else delta / worst)
+        lim = self.p.arm.limits
+        m = self.s.joint_limit_margin_rad
+        self.q_cmd = np.clip(self.q_cmd, np.asarray(lim.q_min_rad) + m, np.asarray(lim.q_max_rad) - m)
+        return self.q_cmd.copy(), False
+
+    def _advance_pivot(self) -> None:
+        """Rate-limit the pivot setpoint, and solve it every IK_EVERY_TICKS ticks."""
+        assert self.pivot_target is not None and self.pivot_cmd is not None and self.rcm is not None
+        rate = (
+            np.array(
+                [
+                    self.s.pivot_rate_rad_s,
+                    self.s.pivot_rate_rad_s,
+                    self.s.insertion_rate_m_s,
+                    self.s.pivot_rate_rad_s,
+                ]
+            )
+            * self.dt_s
+        )
+        self.pivot_cmd = self.pivot_cmd + np.clip(self.pivot_target - self.pivot_cmd, -rate, rate)
+        if self.ticks % IK_EVERY_TICKS:
+            return
+        sol = pv.solve(self.rcm, pv.PivotPose.from_array(self.pivot_cmd), self.p, q_seed=self.q_goal)
+        jump = float(np.max(np.abs(sol.ik.joints_rad - self.q_goal)))
+        reason = sol.ik.reason
+        if sol.ik.reachable and jump > MAX_IK_JUMP_RAD:
+            reason = (
+                f"the inverse kinematics would jump {math.degrees(jump):.0f} deg to another "
+                "branch (a singular or boundary pose)"
+            )
+        if sol.ik.reachable and not reason:
+            self.q_goal = sol.ik.joints_rad
+        else:
+            self._event("setpoint_refused", reason)
+            self.pivot_target = self.pivot_cmd = self._measured_pivot()
+
+    def _control(self, f: SensorFrame) -> F64:
+        volts = SAFE_VOLTS.copy()
+        q_ref, compliant = self._arm_setpoint()
+        self._tracking_watchdog(q_ref, compliant)
+        volts[:6] = self.arm.step(f.arm_encoder_rad, f.pressure_gauge_pa, q_ref, compliant=compliant)
+        teleop = self.mode == Mode.TELEOP and self.state == State.ENABLED
+        x_m = f.master_encoder_m
+        if self.instrument == Instrument.WRIST_FORCEPS:
+            q_ref_f = fm.q_from_phi(self.forceps_hold)
+            if teleop:  # the handle closes the jaws: opening from its maximum to closed
+                opening = self.p.forceps.q_max_rad[2] * (1.0 - x_m / self.p.grasper.master.x_m_max_m)
+                q_ref_f = np.array([0.0, 0.0, max(opening, 0.0)])
+            volts[6:9] = self.forceps.step(f.forceps_pot_m, f.pressure_gauge_pa, q_ref_f)
+        else:
+            x_sr = self.slave_hold
+            if teleop:
+                x_sr = self.p.grasper.alpha_1 * self.master.filtered_x_m(x_m)  # eq. (13)
+                if self.slave.tau_ext_nm > self.s.grasp_torque_max_nm:  # do not close further
+                    x_sr = min(x_sr, f.grasper_encoder_m)
+            volts[9] = self.slave.step(f.grasper_encoder_m, f.pressure_gauge_pa, x_sr)
+            tau = self.slave.tau_ext_nm if teleop else 0.0
+            volts[10] = self.master.step(x_m, f.pressure_gauge_pa, tau)
+        return volts
+
+    def _tracking_watchdog(self, q_ref: F64, compliant: bool) -> None:
+        if compliant:
+            self.track_bad_s[:] = 0.0
+            return
+        bad = np.abs(q_ref - self.q) > self.s.tracking_error_rad
+        self.track_bad_s = np.where(bad, self.track_bad_s + self.dt_s, 0.0)
+        if np.any(self.track_bad_s > self.s.tracking_error_time_s):
+            j = int(np.argmax(self.track_bad_s))
+            off = math.degrees(abs(q_ref[j] - self.q[j]))
+            self._fault([f"tracking_error: q{j} {off:.0f} deg from its setpoint"])
+
+    # ------------------------------------------------------------------------------ snapshot
+    def snapshot(self) -> Snapshot:
+        """The state to publish (taken at the publishing rate, not every tick)."""
+        with self.lock:
+            return self._snapshot()
+
+    def _snapshot(self) -> Snapshot:
+        f = self.frame
+        pose = am.forward(self.q, self.p.arm)
+        pivot_m = pivot_s = None
+        rcm_err = 0.0
+        if self.rcm is not None:
+            pivot_m = pv.pivot_from_tip(self.rcm, pose.p_base_tip, pose.R_base_tip).as_array()
+            rcm_err = pv.rcm_error_m(self.rcm, pose.p_base_tip, pose.R_base_tip)
+            if self.mode == Mode.PIVOT and self.pivot_cmd is not None:
+                pivot_s = self.pivot_cmd.copy()
+        est = self.forceps.estimate
+        pressures = f.pressure_gauge_pa.copy() if f is not None else np.zeros((11, 2))
+        effort = arm_drive_effort(pressures, self.p)
+        events, self.events = self.events, []
+        x_m = f.master_encoder_m if f is not None else 0.0
+        return Snapshot(
+            stamp=self.time_s,
+            state=self.state,
+            mode=self.mode,
+            faults=list(self.faults),
+            last_event=self.last_event,
+            haptic_gain=self.master.beta,
+            haptic_gain_max=self.beta_max,
+            instrument=self.instrument,
+            rcm=None if self.rcm is None else self.rcm.copy(),
+            register_allowed=self.register_allowed(),
+            commanders=sorted(self.commanders),
+            q=self.q.copy(),
+            qd=self.qd.copy(),
+            effort=effort,
+            q_setpoint=self.q_cmd.copy(),
+            p_tip=pose.p_base_tip,
+            R_tip=pose.R_base_tip,
+            pivot_measured=pivot_m,
+            pivot_setpoint=pivot_s,
+            rcm_error_m=rcm_err,
+            forceps_q=fm.q_from_phi(self.forceps_phi),
+            tip_force=est.tip.force_n.copy(),
+            tip_force_valid=est.tip.valid.copy(),
+            grasp_force=float(-est.grasp_force_n),
+            grasp_torque_nm=float(self.slave.tau_ext_nm),
+            displayed_torque_nm=float(self.master.displayed_torque_nm(x_m, pressures)),
+            pressures=pressures,
+            events=events,
+        )
