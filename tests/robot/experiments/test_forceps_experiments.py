@@ -52,7 +52,7 @@ def test_steps_report_their_increments() -> None:
 
 def test_unknown_or_out_of_range_parameters_are_refused_with_the_valid_ones() -> None:
     exp = EXPERIMENTS["force-z"]
-    with pytest.raises(ParameterError, match="valid: .*amplitude_deg in"):
+    with pytest.raises(ParameterError, match=r"valid: .*amplitude_deg in"):
         exp.resolve({"bogus": "1"})
     with pytest.raises(ParameterError, match=r"freq_hz in \[0.05, 2\]"):
         exp.resolve({"freq_hz": "100"})
