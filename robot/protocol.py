@@ -229,7 +229,8 @@ class ServoPivot(Message):
 
 
 class ModeCmd(Message):
-    mode: Mode
+    mode: Annotated[Mode, Field(strict=False)]
+    """One of hold, hand-guide, pivot, teleop."""
 
 
 class HapticGainCmd(Message):

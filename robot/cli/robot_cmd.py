@@ -1,0 +1,87 @@
+"""``pneuma robot``: the robot process. The only thing that drives the valves."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+from pathlib import Path
+
+from pneuma.robot.errors import ParameterError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--id", default="arm1", help="robot id, the second part of every key (default arm1)")
+    p.add_argument(
+        "--io",
+        choices=["sim", "device"],
+        default="sim",
+        help="sim: the plant in process (default); device: an IO board over Zenoh",
+    )
+    p.add_argument("--rate-hz", type=float, default=1000.0, help="control rate (default 1000)")
+    p.add_argument("--zenoh-config", type=Path, help="a Zenoh config file (routers, other machines, TLS)")
+    p.add_argument(
+        "--listen", metavar="ENDPOINT", help="listen endpoint (default tcp/127.0.0.1:7447, loopback only)"
+    )
+    p.add_argument(
+        "--instrument",
+        choices=["wrist-forceps", "grasper"],
+        default="wrist-forceps",
+        help="the instrument on the arm (default wrist-forceps)",
+    )
+    p.add_argument("--publish-hz", type=float, default=200.0, help="state publishing rate (default 200)")
+
+
+def run(args: argparse.Namespace) -> int:
+    import zenoh
+    from pneuma.robot.node.config import DEFAULT_ENDPOINT, robot_config
+    from pneuma.robot.node.node import RobotNode
+    from pneuma.robot.protocol import Instrument, check_robot_id
+    from pneuma.robot.runtime.core import RobotCore
+    from pneuma.robot.runtime.io import SimIO
+    from pneuma.robot.runtime.loop import Pacer
+
+    try:
+        check_robot_id(args.id)
+        pacer = Pacer(args.rate_hz)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    if not 1.0 <= args.publish_hz <= args.rate_hz:
+        raise ParameterError(f"--publish-hz {args.publish_hz} outside [1, rate {args.rate_hz}]")
+    if args.zenoh_config is not None and not args.zenoh_config.is_file():
+        raise ParameterError(f"--zenoh-config {args.zenoh_config}: no such file")
+    if args.io == "device":
+        raise ParameterError(
+            "--io device: the raw-IO board backend is not available in this version; use --io sim"
+        )
+    io = SimIO()
+    core = RobotCore(io, instrument=Instrument(args.instrument), rate_hz=args.rate_hz)
+    try:
+        node = RobotNode(
+            core, args.id, robot_config(args.zenoh_config, args.listen), pacer, publish_hz=args.publish_hz
+        )
+    except zenoh.ZError as exc:
+        where = args.listen or DEFAULT_ENDPOINT
+        raise ParameterError(f"cannot open the Zenoh session listening on {where}: {exc}") from None
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    loop = threading.Thread(target=pacer.run, args=(core.tick, stop), name="pneuma-control", daemon=True)
+    loop.start()
+    node.start()
+    print(
+        f"pneuma robot {args.id}: ready ({io.kind} IO, {args.instrument}, {args.rate_hz:g} Hz, "
+        f"zenoh on {args.listen or (DEFAULT_ENDPOINT if args.zenoh_config is None else args.zenoh_config)})",
+        flush=True,
+    )
+    try:
+        while not stop.wait(0.2):
+            pass
+    finally:
+        core.estop()  # leave the valves vented
+        stop.set()
+        loop.join(timeout=1.0)
+        node.close()
+        print(f"pneuma robot {args.id}: stopped", file=sys.stderr, flush=True)
+    return 0
