@@ -262,6 +262,7 @@ COMMANDS: dict[str, type[Message]] = {
     "pause": Empty,
     "resume": Empty,
     "estop": Empty,
+    "home": Empty,
     "register_rcm": Empty,
     "mode": ModeCmd,
     "haptic_gain": HapticGainCmd,

@@ -15,6 +15,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "ik": ("pneuma.robot.cli.ik_cmd", "solve the arm for a pivot pose about an RCM"),
     "experiment": ("pneuma.robot.cli.experiment_cmd", "run one of the seeds' experiments in simulation"),
     "robot": ("pneuma.robot.cli.robot_cmd", "run the robot process (controllers, safety, Zenoh)"),
+    "sim-device": ("pneuma.robot.cli.sim_device_cmd", "run the simulated plant as an IO board on Zenoh"),
     "bench": ("pneuma.robot.cli.bench_cmd", "run a benchmark (sim: the plant's speed and accuracy)"),
 }
 

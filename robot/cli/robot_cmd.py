@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import signal
 import sys
 import threading
@@ -31,14 +32,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="the instrument on the arm (default wrist-forceps)",
     )
     p.add_argument("--publish-hz", type=float, default=200.0, help="state publishing rate (default 200)")
+    p.add_argument(
+        "--sensor-timeout-ms",
+        type=float,
+        default=None,
+        help="sensor-stale fault threshold (default 20 ms). Raise it only for device IO on a "
+        "host without real-time scheduling, whose loops can stall for tens of ms",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     import zenoh
+    from pneuma.robot.model.params import NOMINAL
     from pneuma.robot.node.config import DEFAULT_ENDPOINT, robot_config
     from pneuma.robot.node.node import RobotNode
     from pneuma.robot.protocol import Instrument, check_robot_id
     from pneuma.robot.runtime.core import RobotCore
+    from pneuma.robot.runtime.device_io import DeviceIO
     from pneuma.robot.runtime.io import SimIO
     from pneuma.robot.runtime.loop import Pacer
 
@@ -51,19 +61,21 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--publish-hz {args.publish_hz} outside [1, rate {args.rate_hz}]")
     if args.zenoh_config is not None and not args.zenoh_config.is_file():
         raise ParameterError(f"--zenoh-config {args.zenoh_config}: no such file")
-    if args.io == "device":
-        raise ParameterError(
-            "--io device: the raw-IO board backend is not available in this version; use --io sim"
-        )
-    io = SimIO()
-    core = RobotCore(io, instrument=Instrument(args.instrument), rate_hz=args.rate_hz)
     try:
-        node = RobotNode(
-            core, args.id, robot_config(args.zenoh_config, args.listen), pacer, publish_hz=args.publish_hz
-        )
+        session = zenoh.open(robot_config(args.zenoh_config, args.listen))
     except zenoh.ZError as exc:
         where = args.listen or DEFAULT_ENDPOINT
         raise ParameterError(f"cannot open the Zenoh session listening on {where}: {exc}") from None
+    params = NOMINAL
+    if args.sensor_timeout_ms is not None:
+        if not 5.0 <= args.sensor_timeout_ms <= 500.0:
+            raise ParameterError(f"--sensor-timeout-ms {args.sensor_timeout_ms} outside [5, 500]")
+        params = dataclasses.replace(
+            NOMINAL, safety=dataclasses.replace(NOMINAL.safety, sensor_stale_s=args.sensor_timeout_ms / 1e3)
+        )
+    io: SimIO | DeviceIO = DeviceIO(session, args.id) if args.io == "device" else SimIO(params)
+    core = RobotCore(io, params, instrument=Instrument(args.instrument), rate_hz=args.rate_hz)
+    node = RobotNode(core, args.id, session, pacer, publish_hz=args.publish_hz)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
@@ -83,5 +95,7 @@ def run(args: argparse.Namespace) -> int:
         stop.set()
         loop.join(timeout=1.0)
         node.close()
+        io.close()
+        session.close()
         print(f"pneuma robot {args.id}: stopped", file=sys.stderr, flush=True)
     return 0

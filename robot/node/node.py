@@ -46,7 +46,7 @@ class RobotNode:
         self,
         core: RobotCore,
         robot_id: str,
-        conf: zenoh.Config,
+        session: zenoh.Session,
         pacer: Pacer,
         publish_hz: float = 200.0,
         state_hz: float = 20.0,
@@ -56,7 +56,7 @@ class RobotNode:
         self.pacer = pacer
         self.publish_period = 1.0 / publish_hz
         self.state_every = max(1, round(publish_hz / state_hz))
-        self.session = zenoh.open(conf)
+        self.session = session
         self._seq: dict[str, int] = {}
         self._pub: dict[str, zenoh.Publisher] = {}
         self.dropped = 0
@@ -101,6 +101,8 @@ class RobotNode:
             return core.command(verb)
         if verb == "estop":
             return core.estop()
+        if verb == "home":
+            return core.home()
         if verb == "register_rcm":
             return core.register_rcm()
         if isinstance(msg, P.ModeCmd):
@@ -291,4 +293,3 @@ class RobotNode:
         for obj in (self._queryable, self._servo_sub, self._live_sub, self.alive):
             with contextlib.suppress(zenoh.ZError):
                 obj.undeclare()
-        self.session.close()

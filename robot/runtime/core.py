@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -126,6 +127,7 @@ class RobotCore:
         self.last_servo_time: float | None = None
         self._limit_note = ""
         self.still_s = 0.0
+        self._recent_q: deque[F64] = deque(maxlen=max(2, round(params.safety.still_time_s * rate_hz)))
         self.track_bad_s = np.zeros(6)
         self.grip = 0.0
         self.volts = SAFE_VOLTS.copy()
@@ -153,6 +155,18 @@ class RobotCore:
                     self.faults = []
                 self.state = target
                 self._event(verb)
+            return OK
+
+    def home(self) -> Result:
+        """Move, in hold mode and within the joint speed limits, to the nominal pivot pose."""
+        with self.lock:
+            if self.state != State.ENABLED or self.mode != Mode.HOLD:
+                return Result(
+                    False,
+                    f"home needs ENABLED in hold mode; the robot is {self.state.value} in {self.mode.value}",
+                )
+            self.q_hold = np.array(self.p.pivot.nominal_joints_rad)
+            self._event("home")
             return OK
 
     def estop(self) -> Result:
@@ -202,7 +216,7 @@ class RobotCore:
             return Result(False, f"registering the RCM needs ENABLED; the robot is {self.state.value}")
         if self.mode not in (Mode.HOLD, Mode.HAND_GUIDE):
             return Result(False, f"registering the RCM needs hold or hand-guide mode, not {self.mode.value}")
-        if self.still_s < self.s.still_time_s:
+        if self.still_s < self.s.still_time_s:  # set when the last still_time_s of joints lie in the band
             return Result(False, "the tool is moving: hold it still to register the RCM")
         return OK
 
@@ -401,8 +415,11 @@ class RobotCore:
         self.qd = (q_new - self.q) / self.dt_s if self.frame is not None else np.zeros(6)
         self.q = q_new
         self.frame = f
-        fast = float(np.max(np.abs(self.arm.velocity.lp.y))) if self.arm.velocity.prev is not None else 0.0
-        self.still_s = self.still_s + self.dt_s if fast < self.s.still_speed_rad_s else 0.0
+        self._recent_q.append(q_new)
+        window = np.array(self._recent_q)
+        span = float(np.max(window.max(axis=0) - window.min(axis=0)))
+        full = len(self._recent_q) == self._recent_q.maxlen
+        self.still_s = self.s.still_time_s if (full and span < self.s.still_band_rad) else 0.0
         self.forceps_phi = self.forceps.measured_phi(f.forceps_pot_m)
 
     def _arm_setpoint(self) -> tuple[F64, bool]:

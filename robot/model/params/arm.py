@@ -130,11 +130,12 @@ class ArmLimits:
     """Joint limits (not given in seed 002; chosen from the actuator types)."""
 
     q_min_rad: tuple[float, ...] = param(
-        _deg(-90, -100, -60, -135, -85, -150),
+        _deg(-90, -100, -60, -135, -75, -150),
         "not given: vane motors (J0, J3, J5) within their rotation; slider cranks (J1, J2, J4) "
-        "within crank angles 5-175 deg of ArmDrives",
+        "within crank angles 5-175 deg of ArmDrives, J4 within 15-165 deg (near its dead points "
+        "the crank cannot lift the instrument)",
     )
-    q_max_rad: tuple[float, ...] = param(_deg(90, 20, 75, 135, 85, 150), "see q_min_rad")
+    q_max_rad: tuple[float, ...] = param(_deg(90, 20, 75, 135, 75, 150), "see q_min_rad")
     qd_max_rad_s: tuple[float, ...] = param(
         (1.0, 1.0, 1.0, 2.0, 2.0, 3.0),
         "not given: below the Raven II 3 rad/s limit; the proximal joints slower, as the arm's "

@@ -22,7 +22,9 @@ class PivotParams:
         _deg(-30, 30), f"not given: twice the 15 deg of {SEED_ARM} eq. (33)"
     )
     pitch_range_rad: tuple[float, ...] = param(
-        _deg(-25, 25), "not given: the arm's reach below the trocar bounds pitch to +/-25 deg"
+        _deg(-18, 18),
+        "not given: the arm's reach below the trocar, with the wrist pitch kept off "
+        "its slider crank's dead points, bounds pitch to +/-18 deg (15 deg in seed 002 eq. (33))",
     )
     depth_range_m: tuple[float, ...] = param(
         (0.045, 0.18),
@@ -31,6 +33,7 @@ class PivotParams:
     )
     roll_range_rad: tuple[float, ...] = param(_deg(-90, 90), "not given: J5 range with margin")
     cone_half_angle_rad: float = param(
-        35 * _DEG,
-        "not given: the shaft's angle from the nominal axis, a little wider than the yaw/pitch box corners",
+        30 * _DEG,
+        "not given: the shaft's angle from the nominal axis: twice the 15 deg of seed 002 eq. (33), and "
+        "every pose within it and the box reachable from the default RCM (checked over 3000 samples)",
     )

@@ -25,9 +25,11 @@ class SafetyParams:
     tracking_error_time_s: float = param(0.3, "... for this long is a fault (a blocked or failed drive)")
     joint_limit_margin_rad: float = param(math.radians(1.0), "setpoints stay this far inside the limits")
     grasp_torque_max_nm: float = param(0.080, f"{SEED_GRASPER} 4: the grasper's 80 mN m maximum")
-    still_speed_rad_s: float = param(
-        0.02, "registering the RCM needs every arm joint slower than this (the tool still)"
+    still_band_rad: float = param(
+        0.004,
+        "registering the RCM needs every arm joint to stay within this band (the tool still; "
+        "10 encoder counts) ...",
     )
-    still_time_s: float = param(0.1, "... for this long")
+    still_time_s: float = param(0.2, "... over this long")
     pivot_rate_rad_s: float = param(0.6, "yaw, pitch and roll setpoints move at most this fast")
     insertion_rate_m_s: float = param(0.05, "the depth setpoint moves at most this fast")

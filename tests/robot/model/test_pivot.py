@@ -96,7 +96,7 @@ def test_eq_34_35_read_back_yaw_and_pitch_for_any_roll(yaw, pitch, roll):
         (PivotPose(1.0, 0.0, 0.1, 0.0), "yaw"),
         (PivotPose(0.0, -1.0, 0.1, 0.0), "pitch"),
         (PivotPose(0.0, 0.0, 0.1, 2.0), "roll"),
-        (PivotPose(math.radians(29), math.radians(24), 0.1, 0.0), "cone"),
+        (PivotPose(math.radians(28), math.radians(17), 0.1, 0.0), "cone"),
     ],
 )
 def test_out_of_range_pose_names_the_limit_and_is_unreachable(pose, word):

@@ -1,0 +1,159 @@
+"""Hardware in the loop: the robot process on ``--io device`` against ``pneuma sim-device`` (the plant
+as an IO board on the raw-IO protocol) reaches the same pivot tracking as with the plant in process.
+
+The host is a shared VM whose sleeps stall for tens of ms now and then (measured: up to ~90 ms), so
+the device run raises the sensor-stale threshold with --sensor-timeout-ms; the default 20 ms is for
+a real-time host.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+import zenoh
+from pneuma.robot.node.config import client_config
+
+pytestmark = pytest.mark.slow
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _start(args: list[str]) -> subprocess.Popen[str]:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pneuma.robot.cli.main", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    deadline = time.monotonic() + 30
+    assert proc.stdout is not None
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if "ready" in line:
+            return proc
+        if proc.poll() is not None:
+            break
+    proc.kill()
+    raise AssertionError(f"{args[0]} did not start")
+
+
+def _stop(*procs: subprocess.Popen[str]) -> None:
+    for p in procs:
+        p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+def _cmd(s: zenoh.Session, verb: str, payload: dict[str, object] | None = None) -> dict[str, object]:
+    for r in s.get(f"pneuma/arm1/cmd/{verb}", payload=json.dumps(payload or {}), timeout=3.0):
+        if r.ok is not None:
+            return dict(json.loads(r.ok.payload.to_bytes()))
+        raise AssertionError(json.loads(r.err.payload.to_bytes())["error"])
+    raise AssertionError(f"no reply to {verb}")
+
+
+def _pivot_run(port: int) -> float:
+    """Enable, register the RCM, insert, pivot yaw/pitch 8 deg at 0.25 Hz; the rms tracking error of
+    the measured pivot (eq. (34)-(35)) against the robot's own setpoint, in degrees."""
+    s = zenoh.open(client_config(f"tcp/127.0.0.1:{port}"))
+    try:
+        token = s.liveliness().declare_token("pneuma/arm1/commanders/hil-test")
+        measured: list[tuple[float, list[float]]] = []
+        setpoint: list[tuple[float, list[float]]] = []
+        s.declare_subscriber(
+            "pneuma/arm1/pivot/measured_js",
+            lambda smp: measured.append((time.monotonic(), json.loads(smp.payload.to_bytes())["position"])),
+        )
+        s.declare_subscriber(
+            "pneuma/arm1/pivot/setpoint_js",
+            lambda smp: setpoint.append((time.monotonic(), json.loads(smp.payload.to_bytes())["position"])),
+        )
+        states: list[dict[str, object]] = []
+        s.declare_subscriber(
+            "pneuma/arm1/operating_state", lambda smp: states.append(json.loads(smp.payload.to_bytes()))
+        )
+        assert _cmd(s, "enable")["ok"]
+        assert _cmd(s, "home")["ok"]  # a vented start leaves the arm drooped
+        time.sleep(1.5)
+        deadline = time.monotonic() + 8.0
+        registered = False
+        while not registered and time.monotonic() < deadline:  # refused while the tool still moves
+            for r in s.get("pneuma/arm1/cmd/register_rcm", payload=b"{}", timeout=3.0):
+                registered = r.ok is not None
+            time.sleep(0.1)
+        assert registered, states[-1] if states else "no state"
+        assert _cmd(s, "mode", {"mode": "pivot"})["ok"]
+        time.sleep(0.2)
+        start = list(measured[-1][1])
+        pub = s.declare_publisher("pneuma/arm1/pivot/servo_jp")
+        seq = 0
+        t0 = time.monotonic()
+        scored_from = t0 + 2.5
+        while time.monotonic() - t0 < 7.0:
+            t = time.monotonic() - t0
+            depth = min(0.06, 0.03 * t)
+            w = math.radians(8.0) * math.sin(2 * math.pi * 0.25 * max(t - 2.0, 0.0))
+            pub.put(json.dumps({"seq": seq, "position": [start[0] + w, start[1] + w, depth, start[3]]}))
+            seq += 1
+            time.sleep(0.01)
+        state = _cmd(s, "pause")["state"]
+        assert isinstance(state, dict) and state["faults"] == [], state
+        m = [(t, p) for t, p in measured if t > scored_from]
+        sp = np.array([p for _, p in setpoint])
+        sp_t = np.array([t for t, _ in setpoint])
+        errs = []
+        for t, p in m:
+            k = int(np.searchsorted(sp_t, t)) - 1
+            if k >= 0:
+                errs.append(np.degrees(np.array(p[:2]) - sp[k][:2]))
+        token.undeclare()
+        return float(np.sqrt(np.mean(np.square(errs))))
+    finally:
+        s.close()
+
+
+@pytest.fixture
+def device_robot() -> Iterator[int]:
+    port = _free_port()
+    robot = _start(
+        ["robot", "--io", "device", "--listen", f"tcp/127.0.0.1:{port}", "--sensor-timeout-ms", "250"]
+    )
+    device = _start(["sim-device", "--connect", f"tcp/127.0.0.1:{port}"])
+    try:
+        yield port
+    finally:
+        _stop(robot, device)
+
+
+@pytest.fixture
+def sim_robot() -> Iterator[int]:
+    port = _free_port()
+    robot = _start(["robot", "--listen", f"tcp/127.0.0.1:{port}"])
+    try:
+        yield port
+    finally:
+        _stop(robot)
+
+
+def test_device_io_tracks_a_pivot_like_the_in_process_plant(device_robot: int, sim_robot: int) -> None:
+    """The same pivot, through the raw-IO board and in process: both track within 1.5 deg rms and
+    within 0.5 deg rms of each other."""
+    device = _pivot_run(device_robot)
+    sim = _pivot_run(sim_robot)
+    assert device < 1.5 and sim < 1.5, (device, sim)
+    assert abs(device - sim) < 0.5, (device, sim)

@@ -1,0 +1,612 @@
+"""The real ``pneuma robot`` process (simulated IO) seen from Zenoh clients on loopback: its
+liveliness, its publishing rates and encodings, its command replies, its handling of malformed
+input, the end-to-end servo timeout, commander liveliness and the estop."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import queue
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections import defaultdict
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import pytest
+import zenoh
+from pneuma.robot import protocol as P  # noqa: N812
+from pneuma.robot.model.params import NOMINAL
+from pneuma.robot.node.config import client_config
+
+ROBOT = "arm1"
+READY_TIMEOUT_S = 15.0
+
+
+def k(*parts: str) -> str:
+    return P.key(ROBOT, *parts)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass
+class Robot:
+    proc: subprocess.Popen[str]
+    endpoint: str
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+
+def _wait_for_line(proc: subprocess.Popen[str], word: str, timeout: float) -> str:
+    """The first stdout line containing ``word``; fails if the process exits or time runs out."""
+    lines: queue.Queue[str | None] = queue.Queue()
+
+    def pump() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            lines.put(line)
+        lines.put(None)
+
+    threading.Thread(target=pump, daemon=True).start()
+    deadline = time.monotonic() + timeout
+    seen = []
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise AssertionError(f"no {word!r} line within {timeout} s; stdout: {seen}")
+        try:
+            line = lines.get(timeout=left)
+        except queue.Empty:
+            continue
+        if line is None:
+            raise AssertionError(f"the process exited ({proc.poll()}) before {word!r}; stdout: {seen}")
+        seen.append(line)
+        if word in line:
+            return line
+
+
+def _stop(proc: subprocess.Popen[Any]) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5)
+
+
+@pytest.fixture
+def robot() -> Iterator[Robot]:
+    """A fresh ``pneuma robot`` on a free loopback port, ready; terminated afterwards."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    with tempfile.TemporaryFile(mode="w+") as err:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "pneuma.robot.cli.main", "robot", "--listen", endpoint],
+            stdout=subprocess.PIPE,
+            stderr=err,
+            text=True,
+        )
+        try:
+            try:
+                _wait_for_line(proc, "ready", READY_TIMEOUT_S)
+            except AssertionError:
+                err.seek(0)
+                raise AssertionError(f"robot did not start; stderr:\n{err.read()[-3000:]}") from None
+            yield Robot(proc, endpoint)
+        finally:
+            _stop(proc)
+
+
+@contextlib.contextmanager
+def open_session(endpoint: str) -> Iterator[zenoh.Session]:
+    s = zenoh.open(client_config(endpoint))
+    try:
+        yield s
+    finally:
+        s.close()
+
+
+@pytest.fixture
+def session(robot: Robot) -> Iterator[zenoh.Session]:
+    with open_session(robot.endpoint) as s:
+        yield s
+
+
+@dataclass
+class Msg:
+    key: str
+    data: Any
+    encoding: str
+    t: float
+
+
+@dataclass
+class Collector:
+    """Every sample on a key expression, decoded, with its arrival time (monotonic)."""
+
+    msgs: list[Msg] = field(default_factory=list)
+    cond: threading.Condition = field(default_factory=threading.Condition)
+
+    def __call__(self, sample: zenoh.Sample) -> None:
+        raw = sample.payload.to_bytes()
+        try:
+            data = json.loads(raw)
+        except ValueError:
+            data = raw
+        with self.cond:
+            self.msgs.append(Msg(str(sample.key_expr), data, str(sample.encoding), time.monotonic()))
+            self.cond.notify_all()
+
+    def snapshot(self, key: str | None = None) -> list[Msg]:
+        with self.cond:
+            return [m for m in self.msgs if key is None or m.key == key]
+
+    def wait(self, pred: Callable[[Msg], bool], timeout: float, after: float = -math.inf) -> Msg | None:
+        """The first message (arrived after ``after``) for which ``pred`` holds, waiting for it."""
+        deadline = time.monotonic() + timeout
+        i = 0
+        with self.cond:
+            while True:
+                while i < len(self.msgs):
+                    m = self.msgs[i]
+                    i += 1
+                    if m.t > after and pred(m):
+                        return m
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return None
+                self.cond.wait(left)
+
+
+@contextlib.contextmanager
+def collect(s: zenoh.Session, keyexpr: str) -> Iterator[Collector]:
+    c = Collector()
+    sub = s.declare_subscriber(keyexpr, c)
+    try:
+        yield c
+    finally:
+        sub.undeclare()
+
+
+def cmd(s: zenoh.Session, verb: str, payload: bytes | dict[str, Any] = b"") -> tuple[bool, dict[str, Any]]:
+    """One command query: (ok, the Reply as a dict). Exactly one reply is expected."""
+    if isinstance(payload, dict):
+        payload = json.dumps(payload).encode()
+    replies = list(s.get(k(P.CMD, verb), payload=payload, timeout=2.0))
+    assert len(replies) == 1, f"{verb}: {len(replies)} replies"
+    r = replies[0]
+    if r.ok is not None:
+        assert "pneuma.reply" in str(r.ok.encoding)
+        return True, json.loads(r.ok.payload.to_bytes())
+    assert r.err is not None
+    assert "pneuma.reply" in str(r.err.encoding)
+    return False, json.loads(r.err.payload.to_bytes())
+
+
+def ok(s: zenoh.Session, verb: str, payload: bytes | dict[str, Any] = b"") -> dict[str, Any]:
+    good, reply = cmd(s, verb, payload)
+    assert good and reply["ok"], reply
+    return reply
+
+
+def is_state(pred: Callable[[dict[str, Any]], bool]) -> Callable[[Msg], bool]:
+    return lambda m: m.key == k(P.OPERATING_STATE) and pred(m.data)
+
+
+def is_event(kind: str) -> Callable[[Msg], bool]:
+    return lambda m: m.key == k(P.EVENTS) and m.data["kind"] == kind
+
+
+def _latest_q(watch: Collector) -> list[float] | None:
+    msgs = watch.snapshot(k(P.ARM_MEASURED_JS))
+    return list(msgs[-1].data["position"]) if msgs else None
+
+
+def _wait_until(pred: Callable[[], bool], timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not pred():
+        assert time.monotonic() < deadline, what
+        time.sleep(0.02)
+
+
+def pivot_mode(s: zenoh.Session, watch: Collector) -> None:
+    """Enable, home, register the RCM at the tool tip once it is still, enter pivot mode.
+
+    The arm is first let come to rest (at start the simulated wrist sinks while DISABLED; enabled
+    while it falls, it does not settle) and sent home (the nominal pivot pose, where pivoting is
+    within the limits)."""
+    nominal = NOMINAL.pivot.nominal_joints_rad
+    last: list[list[float] | None] = [None]
+
+    def at_rest() -> bool:
+        q0, q1 = last[0], _latest_q(watch)
+        last[0] = q1
+        return q0 is not None and q1 is not None and max(abs(a - b) for a, b in zip(q0, q1)) < 2e-3
+
+    def rest_step() -> bool:
+        time.sleep(0.1)
+        return at_rest()
+
+    _wait_until(rest_step, 5.0, "the arm never came to rest while DISABLED")
+    ok(s, "enable")
+    ok(s, "home")
+
+    def home_and_still() -> bool:
+        q = _latest_q(watch)
+        states = watch.snapshot(k(P.OPERATING_STATE))
+        near = q is not None and max(abs(a - b) for a, b in zip(q, nominal)) < 0.05
+        return near and bool(states) and states[-1].data["register_rcm_allowed"]
+
+    _wait_until(home_and_still, 8.0, "the arm never came home and to rest")
+    ok(s, "register_rcm")
+    reply = ok(s, "mode", {"mode": "pivot"})
+    assert reply["state"]["mode"] == "pivot"
+
+
+class Streamer:
+    """Streams servo_jp at 100 Hz in a thread: the robot's own latest pivot/measured_js position,
+    seq from ``seq0`` up. Records the monotonic time of the last put."""
+
+    def __init__(self, s: zenoh.Session, watch: Collector, seq0: int = 0) -> None:
+        self.pub = s.declare_publisher(
+            k(P.PIVOT_SERVO_JP), encoding=zenoh.Encoding("application/json").with_schema("pneuma.servo_jp/1")
+        )
+        self.watch = watch
+        self.seq = seq0
+        self.sent = 0
+        self.last_put = 0.0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _position(self) -> list[float]:
+        msgs = self.watch.snapshot(k(P.PIVOT_MEASURED_JS))
+        assert msgs, "no pivot/measured_js"
+        return list(msgs[-1].data["position"])
+
+    def _run(self) -> None:
+        next_due = time.monotonic()
+        while not self._stop.is_set():
+            self.pub.put(json.dumps({"seq": self.seq, "position": self._position()}))
+            self.last_put = time.monotonic()
+            self.seq += 1
+            self.sent += 1
+            next_due += 0.01
+            self._stop.wait(max(0.0, next_due - time.monotonic()))
+
+    def __enter__(self) -> Streamer:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.pub.undeclare()
+
+
+# ----------------------------------------------------------------------------------- liveliness
+def test_alive_token_present_while_running_and_deleted_on_sigkill(
+    robot: Robot, session: zenoh.Session
+) -> None:
+    """pneuma/arm1/alive answers a liveliness query while the process runs; killed with SIGKILL,
+    a liveliness subscriber sees the token DELETEd within 2 s."""
+    replies = list(session.liveliness().get(k(P.ALIVE), timeout=2.0))
+    assert [str(r.ok.key_expr) for r in replies if r.ok is not None] == [k(P.ALIVE)]
+    kinds: queue.Queue[zenoh.SampleKind] = queue.Queue()
+    sub = session.liveliness().declare_subscriber(k(P.ALIVE), lambda s: kinds.put(s.kind), history=True)
+    try:
+        assert kinds.get(timeout=2.0) == zenoh.SampleKind.PUT
+        os.kill(robot.proc.pid, signal.SIGKILL)
+        killed = time.monotonic()
+        assert kinds.get(timeout=2.0) == zenoh.SampleKind.DELETE
+        assert time.monotonic() - killed < 2.0
+        robot.proc.wait(timeout=5)
+    finally:
+        sub.undeclare()
+
+
+# ------------------------------------------------------------------------------------ publishing
+def test_publishing_rates_sequence_numbers_and_encodings(session: zenoh.Session) -> None:
+    """Over 1 s: arm/measured_js, tool/measured_cp and forceps/measured_cf at >= 100 Hz and
+    operating_state at >= 10 Hz; on every key the seq goes up by exactly one from message to
+    message, and every encoding is application/json with a pneuma schema."""
+    with collect(session, k("**")) as c:
+        assert c.wait(lambda m: True, 5.0)
+        time.sleep(0.2)  # settle the subscription, then count over a clean window
+        t0 = time.monotonic()
+        time.sleep(1.0)
+        t1 = time.monotonic()
+        msgs = [m for m in c.snapshot() if t0 <= m.t < t1]
+    by_key: dict[str, list[Msg]] = defaultdict(list)
+    for m in msgs:
+        by_key[m.key].append(m)
+    for suffix in (P.ARM_MEASURED_JS, P.TOOL_MEASURED_CP, P.FORCEPS_MEASURED_CF):
+        assert len(by_key[k(suffix)]) >= 100, (suffix, len(by_key[k(suffix)]))
+    assert len(by_key[k(P.OPERATING_STATE)]) >= 10
+    for key, ms in by_key.items():
+        seqs = [m.data["seq"] for m in ms]
+        assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), (key, seqs)
+        for m in ms:
+            assert "application/json" in m.encoding and "pneuma." in m.encoding, (key, m.encoding)
+            assert math.isfinite(m.data["stamp"])
+
+
+# -------------------------------------------------------------------------------------- commands
+def test_command_replies(session: zenoh.Session) -> None:
+    """enable: ok, state ENABLED; resume from ENABLED: ok; mode pivot without an RCM: an error
+    reply mentioning the RCM; haptic_gain 1000: an error naming the stability limit; an unknown
+    verb: an error listing every command. Every reply carries the operating state."""
+    reply = ok(session, "enable")
+    assert reply["state"]["state"] == "ENABLED" and reply["error"] is None
+    reply = ok(session, "resume")
+    assert reply["state"]["state"] == "ENABLED"
+
+    good, reply = cmd(session, "mode", {"mode": "pivot"})
+    assert not good and not reply["ok"]
+    assert "RCM" in reply["error"]
+    assert reply["state"]["mode"] == "hold"
+
+    good, reply = cmd(session, "haptic_gain", {"beta": 1000})
+    assert not good and "stability limit" in reply["error"]
+    assert f"{reply['state']['haptic_gain_max']:.2f}" in reply["error"]
+    assert reply["state"]["haptic_gain"] < reply["state"]["haptic_gain_max"]
+
+    good, reply = cmd(session, "fly")
+    assert not good and "fly" in reply["error"]
+    for verb in P.COMMANDS:
+        assert verb in reply["error"]
+    assert reply["state"]["state"] == "ENABLED"
+
+
+MALFORMED = [
+    ("haptic_gain", b"this is not JSON", ["not JSON"]),
+    ("haptic_gain", b"[1, 2, 3]", ["JSON object", "beta"]),
+    ("haptic_gain", b'{"beta": 1.0, "gain": 2.0}', ["gain"]),
+    ("haptic_gain", b'{"beta": "x"}', ["beta"]),
+    ("haptic_gain", b'{"beta": NaN}', ["NaN"]),
+    ("haptic_gain", b'{"beta": Infinity}', ["Infinity"]),
+    ("haptic_gain", b'{"beta": -1.0}', ["beta"]),
+    ("haptic_gain", b"{}", ["beta", "required"]),
+    ("mode", b'{"mode": "fly"}', ["mode"]),
+    ("mode", b'{"mode": 3}', ["mode"]),
+    ("hand_guide_force", b'{"force": [1.0, 2.0]}', ["force"]),
+    ("hand_guide_force", b'{"force": [100.0, 0.0, 0.0]}', ["force", "50"]),
+    ("grip", b'{"closure": 2.0}', ["closure"]),
+    ("enable", b'{"now": true}', ["now"]),
+    ("estop", b"\xff\xfe", ["not JSON"]),
+]
+
+
+def test_malformed_queries_are_refused_with_the_problem_and_change_nothing(
+    robot: Robot, session: zenoh.Session
+) -> None:
+    """Not JSON, a JSON array, an unknown field, a wrong type, NaN, infinity, out of range, a
+    missing field: each an error reply naming the problem; the robot process stays up, ENABLED in
+    hold, its haptic gain and its joint setpoint unchanged."""
+    with collect(session, k("**")) as c:
+        before = ok(session, "enable")["state"]
+        time.sleep(0.1)
+        sp0 = c.snapshot(k(P.ARM_SETPOINT_JS))[-1].data["position"]
+        for verb, payload, words in MALFORMED:
+            good, reply = cmd(session, verb, payload)
+            assert not good and not reply["ok"], (verb, payload, reply)
+            assert reply["error"].startswith(f"{verb} payload"), reply["error"]
+            for w in words:
+                assert w in reply["error"], (payload, reply["error"])
+            assert reply["state"]["state"] == "ENABLED"
+        t = time.monotonic()
+        assert c.wait(lambda m: m.key == k(P.ARM_SETPOINT_JS), 1.0, after=t)
+        sp1 = c.snapshot(k(P.ARM_SETPOINT_JS))[-1].data["position"]
+        state = c.wait(is_state(lambda d: True), 1.0, after=t)
+    assert robot.alive()
+    assert sp1 == sp0
+    assert state is not None
+    assert state.data["state"] == "ENABLED" and state.data["mode"] == "hold"
+    assert state.data["haptic_gain"] == before["haptic_gain"]
+    assert state.data["faults"] == []
+
+
+def test_garbage_on_the_servo_stream_is_dropped_and_reported(robot: Robot, session: zenoh.Session) -> None:
+    """Garbage, a wrong shape, NaN, and a good setpoint outside pivot mode published on
+    pivot/servo_jp: each is dropped with a 'dropped' event naming servo_jp; the process stays up
+    and arm/measured_js keeps flowing."""
+    bad = [
+        b"garbage \x00\xff",
+        b'{"seq": 1, "position": [0.0, 0.0, 0.0]}',
+        b'{"seq": 2, "position": [NaN, 0.0, 0.0, 0.0]}',
+        b'{"seq": 3, "position": [0.0, 0.0, 0.05, 0.0], "speed": 1}',
+        b'{"seq": 4, "position": [0.0, 0.0, 0.05, 0.0]}',  # well formed, but the robot is in hold
+    ]
+    with collect(session, k("**")) as c:
+        assert c.wait(lambda m: m.key == k(P.ARM_MEASURED_JS), 2.0)
+        pub = session.declare_publisher(k(P.PIVOT_SERVO_JP))
+        try:
+            for payload in bad:
+                t = time.monotonic()
+                pub.put(payload)
+                ev = c.wait(is_event("dropped"), 2.0, after=t)
+                assert ev is not None, payload
+                assert "servo_jp" in ev.data["detail"]
+        finally:
+            pub.undeclare()
+        details = [m.data["detail"] for m in c.snapshot(k(P.EVENTS)) if m.data["kind"] == "dropped"]
+        assert len(details) == len(bad), details
+        assert "pivot mode" in details[-1]
+        t = time.monotonic()
+        time.sleep(0.3)
+        assert robot.alive()
+        assert len([m for m in c.snapshot(k(P.ARM_MEASURED_JS)) if m.t > t]) >= 30
+
+
+# -------------------------------------------------------------------------------- servo timeout
+def test_servo_timeout_end_to_end(session: zenoh.Session) -> None:
+    """Pivot mode streamed at 100 Hz for 0.5 s (the robot's own measured pivot), then silence:
+    the servo_timeout event arrives 50-150 ms (wall) after the last setpoint was put, and the
+    operating state shows hold with last_event servo_timeout."""
+    with collect(session, k("**")) as c:
+        pivot_mode(session, c)
+        assert c.wait(lambda m: m.key == k(P.PIVOT_MEASURED_JS), 2.0)
+        with Streamer(session, c) as st:
+            time.sleep(0.5)
+        last = st.last_put
+        assert st.sent >= 40
+        ev = c.wait(is_event("servo_timeout"), 1.0)
+        assert ev is not None
+        assert 0.050 <= ev.t - last <= 0.150, ev.t - last
+        state = c.wait(is_state(lambda d: True), 1.0, after=ev.t)
+        dropped = [m.data["detail"] for m in c.snapshot(k(P.EVENTS)) if m.data["kind"] == "dropped"]
+    assert state is not None
+    assert state.data["mode"] == "hold" and state.data["last_event"] == "servo_timeout"
+    assert state.data["state"] == "ENABLED"
+    assert dropped == []
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="node.RobotNode._on_servo keeps one _servo_seq for the process lifetime: a new stream "
+    "(a restarted console, a second commander) starting at seq 0 is dropped as 'stale or "
+    "repeated' until its seq passes the old stream's last one",
+)
+def test_a_new_stream_may_start_again_at_seq_0(robot: Robot, session: zenoh.Session) -> None:
+    """A first stream (seq 0-49) times out; pivot mode is entered again and a new commander
+    session streams from seq 0: its setpoints are followed, none dropped."""
+    with collect(session, k("**")) as c:
+        pivot_mode(session, c)
+        assert c.wait(lambda m: m.key == k(P.PIVOT_MEASURED_JS), 2.0)
+        with Streamer(session, c) as st:
+            time.sleep(0.5)
+        assert c.wait(is_event("servo_timeout"), 1.0)
+        ok(session, "mode", {"mode": "pivot"})
+        t = time.monotonic()
+        with open_session(robot.endpoint) as second, Streamer(second, c, seq0=0) as st2:
+            time.sleep(0.3)
+        assert st.sent > st2.sent > 10
+        time.sleep(0.05)
+        dropped = [
+            m.data["detail"] for m in c.snapshot(k(P.EVENTS)) if m.t > t and m.data["kind"] == "dropped"
+        ]
+    assert dropped == []
+
+
+# ---------------------------------------------------------------------------------- commanders
+CHILD = """
+import sys, time, zenoh
+from pneuma.robot.model.params import NOMINAL
+from pneuma.robot.node.config import client_config
+s = zenoh.open(client_config(sys.argv[1]))
+token = s.liveliness().declare_token("pneuma/arm1/commanders/child")
+print("declared", flush=True)
+time.sleep(120)
+"""
+
+
+def test_a_killed_commander_is_detected(robot: Robot, session: zenoh.Session) -> None:
+    """A child process declares the liveliness token commanders/child: operating_state lists
+    'child'; SIGKILLed, it is gone from the list within 2 s (last_event commanders_lost)."""
+    child = subprocess.Popen(
+        [sys.executable, "-c", CHILD, robot.endpoint],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        _wait_for_line(child, "declared", 15.0)
+        with collect(session, k(P.OPERATING_STATE)) as c:
+            assert c.wait(is_state(lambda d: "child" in d["commanders"]), 3.0)
+            os.kill(child.pid, signal.SIGKILL)
+            killed = time.monotonic()
+            gone = c.wait(is_state(lambda d: "child" not in d["commanders"]), 2.0, after=killed)
+        assert gone is not None
+        assert gone.t - killed < 2.0
+        assert gone.data["commanders"] == []
+        assert gone.data["last_event"] == "commanders_lost"
+    finally:
+        _stop(child)
+
+
+# ----------------------------------------------------------------------------------------- estop
+def test_estop_from_a_second_session_while_another_streams(robot: Robot, session: zenoh.Session) -> None:
+    """One session streams in pivot mode; a second session's estop: the reply and the operating
+    state show FAULT with the fault estop, and the robot stays there while the stream goes on
+    (its setpoints dropped)."""
+    with collect(session, k("**")) as c:
+        pivot_mode(session, c)
+        assert c.wait(lambda m: m.key == k(P.PIVOT_MEASURED_JS), 2.0)
+        with Streamer(session, c):
+            time.sleep(0.2)
+            with open_session(robot.endpoint) as second:
+                reply = ok(second, "estop")
+            t = time.monotonic()
+            assert reply["state"]["state"] == "FAULT" and "estop" in reply["state"]["faults"]
+            time.sleep(0.3)
+        state = c.wait(is_state(lambda d: True), 1.0, after=t + 0.25)
+        dropped = [m for m in c.snapshot(k(P.EVENTS)) if m.t > t and m.data["kind"] == "dropped"]
+    assert state is not None
+    assert state.data["state"] == "FAULT" and "estop" in state.data["faults"]
+    assert state.data["mode"] == "hold" and state.data["last_event"] == "estop"
+    assert len(dropped) >= 10
+    assert robot.alive()
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="node.RobotNode._on_command builds its reply with core.snapshot(), which hands over "
+    "(and so removes) the core's pending events: the events a command raises (enable, mode, "
+    "rcm_registered, estop) never reach pneuma/<id>/events",
+)
+def test_events_raised_by_commands_are_published(session: zenoh.Session) -> None:
+    """enable, four mode changes and estop: each shows up as an event on pneuma/arm1/events."""
+    with collect(session, k(P.EVENTS)) as c:
+        ok(session, "enable")
+        for mode in ("hand-guide", "hold", "hand-guide", "hold"):
+            ok(session, "mode", {"mode": mode})
+        ok(session, "estop")
+        time.sleep(0.3)
+        kinds = [m.data["kind"] for m in c.snapshot()]
+    assert kinds.count("enable") == 1 and kinds.count("mode") == 4 and kinds.count("estop") == 1, kinds
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="node.RobotNode._put takes the per-key seq and puts without a lock, from two threads: "
+    "the publish loop (core events such as setpoint_limited) and the Zenoh callback (_drop): "
+    "events arrive with their seq out of order (about 1 in 70 under this load)",
+)
+def test_events_seq_increases_while_events_come_from_both_threads(session: zenoh.Session) -> None:
+    """In pivot mode, setpoints that alternate between two limited targets (a setpoint_limited
+    event each, published by the publishing loop) interleaved with garbage (a dropped event each,
+    from the subscription): the events' seq still increases message after message."""
+    with collect(session, k(P.EVENTS)) as ev, collect(session, k("**")) as c:
+        pivot_mode(session, c)
+        pub = session.declare_publisher(k(P.PIVOT_SERVO_JP))
+        try:
+            seq = 0
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 2.0:
+                for target in ([0.1, 0.0, 0.0, 0.0], [0.0, 0.0, -0.01, 0.0]):
+                    pub.put(json.dumps({"seq": seq, "position": target}))
+                    seq += 1
+                for _ in range(5):
+                    pub.put(b"garbage")
+                time.sleep(0.002)
+        finally:
+            pub.undeclare()
+        time.sleep(0.3)
+        msgs = ev.snapshot()
+    kinds = {m.data["kind"] for m in msgs}
+    assert {"dropped", "setpoint_limited"} <= kinds
+    seqs = [m.data["seq"] for m in msgs]
+    backwards = sum(1 for a, b in zip(seqs, seqs[1:], strict=False) if b <= a)
+    assert backwards == 0, f"{backwards} of {len(seqs)} events arrived after a later seq"
