@@ -25,6 +25,7 @@ from pneuma.robot.model import pivot as pv
 from pneuma.robot.model.params import NOMINAL, RobotParams
 from pneuma.robot.protocol import Instrument, Mode, State
 from pneuma.robot.runtime.io import SAFE_VOLTS, RobotIO
+from pneuma.robot.runtime.limits import limit_motion
 from pneuma.robot.runtime.states import transition
 from pneuma.sim.sensors import SensorFrame
 
@@ -118,7 +119,9 @@ class RobotCore:
         self.qd = np.zeros(6)
         self.q_hold = self.q.copy()
         self.q_cmd = self.q.copy()
+        self.qd_cmd = np.zeros(6)
         self.q_goal = self.q.copy()
+        self._ik_from = self._ik_to = self.q.copy()
         self.forceps_hold = np.zeros(3)
         self.forceps_phi = np.zeros(3)
         self.slave_hold = params.grasper.slave.x_s_max_m / 2.0
@@ -191,6 +194,7 @@ class RobotCore:
                 self.pivot_cmd = self.pivot_target.copy()
                 self.last_servo_time = None
                 self.q_goal = self.q_cmd.copy()
+                self._ik_from, self._ik_to = self.q_goal.copy(), self.q_goal.copy()
             if mode == Mode.HOLD:
                 self._enter_hold()
             if mode == Mode.HAND_GUIDE:
@@ -276,6 +280,7 @@ class RobotCore:
     def _enter_hold(self) -> None:
         self.q_hold = self.q.copy()
         self.q_cmd = self.q.copy()
+        self.qd_cmd = np.zeros(6)
         self.q_goal = self.q.copy()
         self.pivot_target = None
         self.last_servo_time = None
@@ -408,6 +413,7 @@ class RobotCore:
         self.master.reset()
         self.q_hold = self.q.copy()
         self.q_cmd = self.q.copy()
+        self.qd_cmd = np.zeros(6)
         self.forceps_hold = self.forceps_phi.copy()
 
     def _update_measurements(self, f: SensorFrame) -> None:
@@ -429,11 +435,15 @@ class RobotCore:
             self._advance_pivot()
         else:
             self.q_goal = self.q_hold.copy()
-        step = np.asarray(self.p.arm.limits.qd_max_rad_s) * self.dt_s
-        delta = self.q_goal - self.q_cmd
-        worst = float(np.max(np.abs(delta) / step))
-        self.q_cmd = self.q_cmd + (delta if worst <= 1.0 else delta / worst)
         lim = self.p.arm.limits
+        self.q_cmd, self.qd_cmd = limit_motion(
+            self.q_cmd,
+            self.qd_cmd,
+            self.q_goal,
+            np.asarray(lim.qd_max_rad_s),
+            np.asarray(lim.qdd_max_rad_s2),
+            self.dt_s,
+        )
         m = self.s.joint_limit_margin_rad
         self.q_cmd = np.clip(self.q_cmd, np.asarray(lim.q_min_rad) + m, np.asarray(lim.q_max_rad) - m)
         return self.q_cmd.copy(), False
@@ -453,8 +463,12 @@ class RobotCore:
             * self.dt_s
         )
         self.pivot_cmd = self.pivot_cmd + np.clip(self.pivot_target - self.pivot_cmd, -rate, rate)
-        if self.ticks % IK_EVERY_TICKS:
+        phase = self.ticks % IK_EVERY_TICKS
+        if phase:
+            # between solves the goal moves on toward the last solution, so that it is continuous
+            self.q_goal = self._ik_from + (self._ik_to - self._ik_from) * (phase / IK_EVERY_TICKS)
             return
+        self.q_goal = self._ik_to.copy()
         sol = pv.solve(self.rcm, pv.PivotPose.from_array(self.pivot_cmd), self.p, q_seed=self.q_goal)
         jump = float(np.max(np.abs(sol.ik.joints_rad - self.q_goal)))
         reason = sol.ik.reason
@@ -464,7 +478,7 @@ class RobotCore:
                 "branch (a singular or boundary pose)"
             )
         if sol.ik.reachable and not reason:
-            self.q_goal = sol.ik.joints_rad
+            self._ik_from, self._ik_to = self.q_goal.copy(), sol.ik.joints_rad
         else:
             self._event("setpoint_refused", reason)
             self.pivot_target = self.pivot_cmd = self._measured_pivot()

@@ -141,6 +141,11 @@ class ArmLimits:
         "not given: below the Raven II 3 rad/s limit; the proximal joints slower, as the arm's "
         "control bandwidth is low (seed 002 4.3)",
     )
+    qdd_max_rad_s2: tuple[float, ...] = param(
+        (3.0, 3.0, 3.0, 6.0, 6.0, 10.0),
+        "not given: setpoint accelerations well within the drives' torque over the joints' inertia "
+        "(the 15 deg, 0.2 Hz pivot of seed 002 4.3 needs under 0.5 rad/s^2)",
+    )
 
 
 @dataclass(frozen=True)
