@@ -37,6 +37,7 @@ _UNIT_SUFFIXES: tuple[tuple[str, str], ...] = (
     ("_rad_rms", "rad (rms)"),
     ("_m_rms", "m (rms)"),
     ("_m_per_s2", "m/s^2"),
+    ("_rad_s2", "rad/s^2"),
     ("_m2", "m^2"),
     ("_m3", "m^3"),
     ("_rad_s", "rad/s"),

@@ -258,7 +258,12 @@ def pivot_mode(s: zenoh.Session, watch: Collector) -> None:
 
 class Streamer:
     """Streams servo_jp at 100 Hz in a thread: the robot's own latest pivot/measured_js position,
-    seq from ``seq0`` up. Records the monotonic time of the last put."""
+    seq from ``seq0`` up. Records the monotonic time of every put."""
+
+    def max_gap(self) -> float:
+        t = self.put_times
+        return max((b - a for a, b in zip(t, t[1:], strict=False)), default=0.0)
+
 
     def __init__(self, s: zenoh.Session, watch: Collector, seq0: int = 0) -> None:
         self.pub = s.declare_publisher(
@@ -268,6 +273,7 @@ class Streamer:
         self.seq = seq0
         self.sent = 0
         self.last_put = 0.0
+        self.put_times: list[float] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -281,6 +287,7 @@ class Streamer:
         while not self._stop.is_set():
             self.pub.put(json.dumps({"seq": self.seq, "position": self._position()}))
             self.last_put = time.monotonic()
+            self.put_times.append(self.last_put)
             self.seq += 1
             self.sent += 1
             next_due += 0.01
