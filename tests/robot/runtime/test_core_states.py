@@ -18,6 +18,7 @@ from pneuma.robot.protocol import Mode, State
 from pneuma.robot.runtime.core import RobotCore, Snapshot
 from pneuma.robot.runtime.io import SimIO
 from pneuma.robot.runtime.states import TRANSITIONS
+from pneuma.sim.plant import Truth
 from pneuma.sim.sensors import SensorFrame
 
 DT = 1e-3
@@ -51,7 +52,7 @@ class TestIO:
         self._last = frame
         return frame
 
-    def truth(self):  # noqa: ANN201
+    def truth(self) -> Truth:
         return self.sim.truth()
 
     def set_hand_guide_force(self, force_base_n: np.ndarray) -> None:
@@ -479,8 +480,8 @@ def test_pivot_setpoints_are_limited_and_below_45_mm_only_the_depth_follows() ->
 @pytest.mark.xfail(
     strict=True,
     reason="core._limit_pivot scales yaw and pitch by cone_limit/cone, but the cone angle "
-    "acos(cos yaw cos pitch) does not scale with them: [1, -1] rad, clamped to the box corner and "
-    "scaled, is a 30.13 deg shaft for the 30 deg cone (35.12 deg for a 35 deg cone)",
+    "acos(cos yaw cos pitch) does not scale with them: [1, -1] rad, clamped to the box corner "
+    "(30, -18 deg) and scaled, is a 30.10 deg shaft for the 30 deg cone",
 )
 def test_the_cone_limit_brings_the_setpoint_inside_the_cone() -> None:
     """yaw 1.0 and pitch -1.0 rad at 50 mm depth: clamped into the yaw and pitch ranges and then
@@ -498,7 +499,7 @@ def test_the_cone_limit_brings_the_setpoint_inside_the_cone() -> None:
 @pytest.mark.xfail(
     strict=True,
     reason="core._arm_setpoint runs _advance_pivot whenever mode is pivot, also in PAUSED: "
-    "paused 300 ms mid-stream, the yaw setpoint goes on from 0.03 to 0.21 rad and q3 by 0.6 rad",
+    "paused 300 ms mid-stream, the yaw setpoint goes on from 0.03 to 0.21 rad, q3's setpoint by 0.36 rad",
 )
 def test_pause_stops_pivot_motion() -> None:
     """Paused while a pivot setpoint is still ramping (yaw toward 0.3 rad), the arm's setpoint
@@ -561,3 +562,18 @@ def test_hold_after_a_hand_guided_push_settles() -> None:
         s = rig.snap()
         worst = max(worst, float(np.max(np.abs(s.q - hold))))
     assert worst < 0.05, worst
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="arm control (q4), as above: at start the disabled wrist sinks (q4 -0.52 -> -1.31 rad, "
+    "its limit, in ~0.4 s); enabled at 0.3 s, while it falls at ~3 rad/s, hold oscillates q4 "
+    "between about -1.0 and -1.31 rad for good: never still, so the RCM cannot be registered",
+)
+def test_enabled_while_the_wrist_sinks_the_arm_comes_to_rest() -> None:
+    """Enabled 0.3 s after start (the disabled wrist still sinking), the arm comes to rest in hold
+    within 3 s: registering the RCM becomes allowed."""
+    rig = Rig()
+    rig.run(0.3)
+    assert rig.core.command("enable").ok
+    assert rig.until(lambda: rig.core.register_allowed().ok, 3.0), rig.core.register_allowed()
