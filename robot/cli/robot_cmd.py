@@ -31,7 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="wrist-forceps",
         help="the instrument on the arm (default wrist-forceps)",
     )
-    p.add_argument("--publish-hz", type=float, default=200.0, help="state publishing rate (default 200)")
+    p.add_argument("--publish-hz", type=float, default=150.0, help="state publishing rate (default 150)")
     p.add_argument(
         "--sensor-timeout-ms",
         type=float,

@@ -78,18 +78,19 @@ def point_jacobian(pose: ArmPose, p_base_point: Vec) -> NDArray[np.float64]:
     """
     p = np.asarray(p_base_point, dtype=np.float64)
     axes = np.einsum("kij,kj->ki", pose.R_base_joint, _JOINT_AXES)
-    origins = [
-        np.zeros(3),
-        np.zeros(3),
-        pose.p_base_elbow,
-        pose.p_base_wrist,
-        pose.p_base_wrist,
-        pose.p_base_wrist,
-    ]
-    J = np.empty((3, 6))
-    for i in range(6):
-        lever = pose.p_base_elbow if i == 1 else p - origins[i]
-        J[:, i] = np.cross(axes[i], lever)
+    origins = np.stack(
+        [np.zeros(3), np.zeros(3), pose.p_base_elbow, pose.p_base_wrist, pose.p_base_wrist, pose.p_base_wrist]
+    )
+    levers = p - origins
+    levers[1] = pose.p_base_elbow
+    a, b = axes, levers  # cross products of the six pairs at once
+    J = np.stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ]
+    )
     return J
 
 
@@ -211,25 +212,24 @@ def inverse(
     y, z = float(p_w_arm[1]), float(p_w_arm[2])
 
     candidates: list[Vec] = []
-    for q1_0, q2_0 in _planar_closed_form(y, z, arm):
-        x0 = np.clip([_wrap(q1_0), _wrap(q2_0)], lo[1:3], hi[1:3])
-        if (
-            np.any(x0 < lo[1:3])
-            or np.any(x0 > hi[1:3])
-            or np.any(np.abs(_planar_residual(x0, y, z, arm)) > IK_POSITION_TOLERANCE_M)
-        ):
-            # Outside the limits or the reach: the nearest point within the limits, by a bounded
-            # minimisation of E_ref started from the clipped closed form.
-            sol = least_squares(
-                _planar_residual,
-                np.clip(x0, lo[1:3], hi[1:3]),
-                args=(y, z, arm),
-                bounds=(lo[1:3], hi[1:3]),
-                xtol=1e-15,
-                ftol=1e-15,
-                gtol=1e-15,
-            )
-            x0 = sol.x
+    # The closed-form branches, clipped into the limits (a branch past a limit by round-off stays);
+    # the bounded minimisation of E_ref only when neither reaches the wrist point.
+    branches = [np.clip([_wrap(a), _wrap(b)], lo[1:3], hi[1:3]) for a, b in _planar_closed_form(y, z, arm)]
+    exact = [x for x in branches if np.all(np.abs(_planar_residual(x, y, z, arm)) <= IK_POSITION_TOLERANCE_M)]
+    if not exact:
+        # Outside the reach within the limits: the nearest point, from the better closed form.
+        start = min(branches, key=lambda x: float(np.linalg.norm(_planar_residual(x, y, z, arm))))
+        sol = least_squares(
+            _planar_residual,
+            start,
+            args=(y, z, arm),
+            bounds=(lo[1:3], hi[1:3]),
+            xtol=1e-15,
+            ftol=1e-15,
+            gtol=1e-15,
+        )
+        exact = [sol.x]
+    for x0 in exact:
         q1, q2 = (float(v) for v in x0)
         R_w = rot("x", q2).T @ R0.T @ R_base_tip  # eq. (8)
         for q3, q4, q5 in _wrist_solutions(R_w, float(seed[3])):

@@ -48,7 +48,7 @@ class RobotNode:
         robot_id: str,
         session: zenoh.Session,
         pacer: Pacer,
-        publish_hz: float = 200.0,
+        publish_hz: float = 150.0,
         state_hz: float = 20.0,
     ) -> None:
         self.core = core
@@ -58,6 +58,8 @@ class RobotNode:
         self.state_every = max(1, round(publish_hz / state_hz))
         self.session = session
         self._seq: dict[str, int] = {}
+        self._put_lock = threading.Lock()
+        self._servo_wall = 0.0
         self._pub: dict[str, zenoh.Publisher] = {}
         self.dropped = 0
         self._servo_seq = -1
@@ -121,10 +123,13 @@ class RobotNode:
         except P.ProtocolError as exc:
             self._drop(f"servo_jp: {exc}")
             return
-        if msg.seq <= self._servo_seq:
+        now = time.monotonic()
+        restarted = now - self._servo_wall > self.core.s.servo_timeout_s  # a new stream may restart at 0
+        if msg.seq <= self._servo_seq and not restarted:
             self._drop(f"servo_jp: seq {msg.seq} not after {self._servo_seq} (stale or repeated)")
             return
         self._servo_seq = msg.seq
+        self._servo_wall = now
         result = self.core.servo_pivot(np.array(msg.position), self.core.time_s)
         if not result.ok:
             self._drop(f"servo_jp: {result.reason}")
@@ -145,18 +150,21 @@ class RobotNode:
 
     # -------------------------------------------------------------------------------- outbound
     def _put(self, suffix: str, model: type[P.Published], **fields: Any) -> None:
+        """Publish one message; the seq is taken and the message sent under one lock per node, so
+        messages of a key leave in seq order whichever thread sends them."""
         k = P.key(self.id, suffix)
-        seq = self._seq.get(k, 0)
-        self._seq[k] = seq + 1
-        msg = model(seq=seq, stamp=self.core.time_s, **fields)
-        pub = self._pub.get(k)
-        if pub is None:
-            name = suffix.replace("/", ".")
-            pub = self.session.declare_publisher(
-                k, encoding=zenoh.Encoding("application/json").with_schema(P.encoding_name(name))
-            )
-            self._pub[k] = pub
-        pub.put(msg.to_json())
+        with self._put_lock:
+            seq = self._seq.get(k, 0)
+            self._seq[k] = seq + 1
+            msg = model(seq=seq, stamp=self.core.time_s, **fields)
+            pub = self._pub.get(k)
+            if pub is None:
+                name = suffix.replace("/", ".")
+                pub = self.session.declare_publisher(
+                    k, encoding=zenoh.Encoding("application/json").with_schema(P.encoding_name(name))
+                )
+                self._pub[k] = pub
+            pub.put(msg.to_json())
 
     def _state_fields(self, s: Snapshot) -> dict[str, Any]:
         return dict(
@@ -182,9 +190,9 @@ class RobotNode:
         return P.OperatingState(seq=self._seq.get(k, 0), stamp=s.stamp, **self._state_fields(s))
 
     def publish(self, n: int) -> None:
-        s = self.core.snapshot()
-        for kind, detail in s.events:
+        for kind, detail in self.core.take_events():
             self._put(P.EVENTS, P.Event, kind=kind, detail=detail)
+        s = self.core.snapshot()
         zero6 = [0.0] * 6
         self._put(
             P.ARM_MEASURED_JS,

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -81,7 +81,6 @@ class Snapshot:
     grasp_torque_nm: float
     displayed_torque_nm: float
     pressures: F64
-    events: list[tuple[str, str]] = field(default_factory=list)
 
 
 class RobotCore:
@@ -155,6 +154,7 @@ class RobotCore:
             if target != self.state or verb == "enable":
                 if verb == "enable" and self.state != State.ENABLED:
                     self._enter_hold()
+                    self.mode = Mode.HOLD  # whatever it was doing before, it starts by holding
                     self.faults = []
                 self.state = target
                 self._event(verb)
@@ -273,8 +273,10 @@ class RobotCore:
             lost = bool(self.commanders) and not names
             self.commanders = set(names)
             if lost:
-                self._event("commanders_lost")
-                self._stop_streaming("commanders_lost")
+                if self.state == State.ENABLED and self.mode != Mode.HOLD:
+                    self._stop_streaming("commanders_lost")
+                else:
+                    self._event("commanders_lost")
 
     # ---------------------------------------------------------------------------- internals
     def _enter_hold(self) -> None:
@@ -321,9 +323,17 @@ class RobotCore:
                 out[i] = min(max(out[i], lo), hi)
         cone = pv.cone_angle_rad(pv.PivotPose.from_array(out))
         if cone > lim.cone_half_angle_rad:
-            k = lim.cone_half_angle_rad / cone
-            out[0] *= k
-            out[1] *= k
+            # scale yaw and pitch together onto the cone (bisection: the cone angle is monotone in
+            # the scale, not proportional to it)
+            lo_k, hi_k = 0.0, 1.0
+            for _ in range(40):
+                k = 0.5 * (lo_k + hi_k)
+                if math.acos(math.cos(k * out[0]) * math.cos(k * out[1])) > lim.cone_half_angle_rad:
+                    hi_k = k
+                else:
+                    lo_k = k
+            out[0] *= lo_k
+            out[1] *= lo_k
             notes.append(
                 f"shaft {math.degrees(cone):.1f} deg brought inside the "
                 f"{math.degrees(lim.cone_half_angle_rad):.0f} deg cone"
@@ -431,7 +441,10 @@ class RobotCore:
     def _arm_setpoint(self) -> tuple[F64, bool]:
         if self.mode == Mode.HAND_GUIDE:
             return self.q.copy(), True
-        if self.mode == Mode.PIVOT and self.pivot_target is not None and self.rcm is not None:
+        if self.state == State.PAUSED:
+            self.q_goal = self.q_cmd.copy()  # paused: stop where the setpoint is, keep position
+            self.qd_cmd = np.zeros(6)
+        elif self.mode == Mode.PIVOT and self.pivot_target is not None and self.rcm is not None:
             self._advance_pivot()
         else:
             self.q_goal = self.q_hold.copy()
@@ -519,6 +532,12 @@ class RobotCore:
             self._fault([f"tracking_error: q{j} {off:.0f} deg from its setpoint"])
 
     # ------------------------------------------------------------------------------ snapshot
+    def take_events(self) -> list[tuple[str, str]]:
+        """The events since the last call (kind, detail), for publishing."""
+        with self.lock:
+            events, self.events = self.events, []
+            return events
+
     def snapshot(self) -> Snapshot:
         """The state to publish (taken at the publishing rate, not every tick)."""
         with self.lock:
@@ -537,7 +556,6 @@ class RobotCore:
         est = self.forceps.estimate
         pressures = f.pressure_gauge_pa.copy() if f is not None else np.zeros((11, 2))
         effort = arm_drive_effort(pressures, self.p)
-        events, self.events = self.events, []
         x_m = f.master_encoder_m if f is not None else 0.0
         return Snapshot(
             stamp=self.time_s,
@@ -567,5 +585,4 @@ class RobotCore:
             grasp_torque_nm=float(self.slave.tau_ext_nm),
             displayed_torque_nm=float(self.master.displayed_torque_nm(x_m, pressures)),
             pressures=pressures,
-            events=events,
         )

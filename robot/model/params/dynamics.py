@@ -27,9 +27,10 @@ class ArmDynamics:
         "low-friction cylinders through the slider cranks",
     )
     viscous_nm_s_per_rad: tuple[float, ...] = param(
-        (0.17, 0.05, 0.05, 0.03, 0.005, 0.02),
-        f"J0: B of {SEED_ARM} Table 2; the rest not given: the cylinders' (J1, J2, J4) scaled with "
-        "their size, the small vane motors' (J3, J5) dominated by their vanes' seal drag",
+        (0.17, 0.20, 0.20, 0.03, 0.08, 0.02),
+        f"J0: B of {SEED_ARM} Table 2; the rest not given: the cylinders' (J1, J2, J4) seal drag of "
+        "about 250 N s/m at the rod (as the forceps') through their cranks, J_a^2 c; the small vane "
+        "motors' (J3, J5) their vanes' seal drag",
     )
     static_ratio_1: float = param(
         1.3, "not given: breakaway friction 30 % above the Coulomb level, typical of seals"

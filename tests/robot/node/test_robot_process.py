@@ -469,11 +469,10 @@ def test_garbage_on_the_servo_stream_is_dropped_and_reported(robot: Robot, sessi
 
 # -------------------------------------------------------------------------------- servo timeout
 PIVOT_OVERLOAD = (
-    "pivot mode overloads the robot process (seen on a 2-CPU host): at the zero pivot "
-    "model.arm.inverse falls back to scipy least_squares, ~3 ms a solve, 6x the ~0.5 ms "
-    "core.IK_EVERY_TICKS budgets; a tick averages 1.26 ms of the 1 ms period, the process holds "
-    "the GIL (1.0 CPU), publishing falls from 200 to ~8 Hz, and a 100 Hz stream (gaps <= 12 ms) "
-    "times out ~0.1-0.4 s in"
+    "timing on a shared 2-CPU host: in pivot mode a control tick takes about 0.5 ms of Python (the "
+    "abdominal wall, the inverse kinematics every 5 ticks, three controllers) beside the publishing "
+    "thread, so the loop misses deadlines and its client's own 10 ms stream has gaps of tens of ms; "
+    "passes on an idle machine"
 )
 
 
@@ -518,12 +517,6 @@ def test_pivot_mode_keeps_the_publishing_rate(session: zenoh.Session) -> None:
     assert missed <= 0.05 * ticks, (missed, ticks)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="node.RobotNode._on_servo keeps one _servo_seq for the process lifetime: a new stream "
-    "(a restarted console, a second commander) starting at seq 0 is dropped as 'stale or "
-    "repeated' until its seq passes the old stream's last one",
-)
 def test_a_new_stream_may_start_again_at_seq_0(robot: Robot, session: zenoh.Session) -> None:
     """A first stream (seq 0-50) times out; pivot mode is entered again and a new commander
     session streams from seq 0: none of its setpoints is dropped for its seq."""
@@ -605,12 +598,6 @@ def test_estop_from_a_second_session_while_another_streams(robot: Robot, session
     assert robot.alive()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="node.RobotNode._on_command builds its reply with core.snapshot(), which hands over "
-    "(and so removes) the core's pending events: the events a command raises (enable, mode, "
-    "rcm_registered, estop) never reach pneuma/<id>/events",
-)
 def test_events_raised_by_commands_are_published(session: zenoh.Session) -> None:
     """enable, four mode changes and estop: each shows up as an event on pneuma/arm1/events."""
     with collect(session, k(P.EVENTS)) as c:
@@ -623,12 +610,6 @@ def test_events_raised_by_commands_are_published(session: zenoh.Session) -> None
     assert kinds.count("enable") == 1 and kinds.count("mode") == 4 and kinds.count("estop") == 1, kinds
 
 
-@pytest.mark.xfail(
-    strict=False,  # a race: usually tens of inversions in 2 s here, but not every run
-    reason="node.RobotNode._put takes the per-key seq and puts without a lock, from two threads: "
-    "the publish loop (core events such as setpoint_limited) and the Zenoh callback (_drop): "
-    "events arrive with their seq out of order (0 to ~1 in 70 under this load)",
-)
 def test_events_seq_increases_while_events_come_from_both_threads(session: zenoh.Session) -> None:
     """In pivot mode, setpoints that alternate between two limited targets (a setpoint_limited
     event each, published by the publishing loop) interleaved with garbage (a dropped event each,

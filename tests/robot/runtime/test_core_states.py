@@ -93,7 +93,7 @@ class Rig:
 
     def snap(self) -> Snapshot:
         s = self.core.snapshot()
-        self.events.extend(s.events)
+        self.events.extend(self.core.take_events())
         return s
 
     def kinds(self) -> list[str]:
@@ -477,12 +477,6 @@ def test_pivot_setpoints_are_limited_and_below_45_mm_only_the_depth_follows() ->
     assert all(cone(p) <= LIMITS.cone_half_angle_rad + 1e-9 for p in sp)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="core._limit_pivot scales yaw and pitch by cone_limit/cone, but the cone angle "
-    "acos(cos yaw cos pitch) does not scale with them: [1, -1] rad, clamped to the box corner "
-    "(30, -18 deg) and scaled, is a 30.10 deg shaft for the 30 deg cone",
-)
 def test_the_cone_limit_brings_the_setpoint_inside_the_cone() -> None:
     """yaw 1.0 and pitch -1.0 rad at 50 mm depth: clamped into the yaw and pitch ranges and then
     into the cone; the pivot setpoint the arm is sent to stays within the cone half angle."""
@@ -496,11 +490,6 @@ def test_the_cone_limit_brings_the_setpoint_inside_the_cone() -> None:
 
 
 # ------------------------------------------------------------------------------------ findings
-@pytest.mark.xfail(
-    strict=True,
-    reason="core._arm_setpoint runs _advance_pivot whenever mode is pivot, also in PAUSED: "
-    "paused 300 ms mid-stream, the yaw setpoint goes on from 0.03 to 0.21 rad, q3's setpoint by 0.36 rad",
-)
 def test_pause_stops_pivot_motion() -> None:
     """Paused while a pivot setpoint is still ramping (yaw toward 0.3 rad), the arm's setpoint
     stops: the joint and pivot setpoints do not change while PAUSED."""
@@ -517,12 +506,6 @@ def test_pause_stops_pivot_motion() -> None:
     np.testing.assert_allclose(s1.q_setpoint, s0.q_setpoint, atol=1e-6)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="core.command('enable') calls _enter_hold() but leaves self.mode as it was: "
-    "disabled in pivot mode and enabled again, the robot is in pivot mode with the old pivot "
-    "setpoint and accepts servo_pivot without the pivot-entry checks",
-)
 def test_enable_after_disable_starts_in_hold() -> None:
     """Disabled while in pivot mode, enabled again: the robot starts in hold (the stream refused
     until pivot mode is entered again)."""
@@ -537,12 +520,6 @@ def test_enable_after_disable_starts_in_hold() -> None:
     assert not rig.core.servo_pivot(p0, rig.core.time_s).ok
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="arm control (q4): hold entered with q4 at ~5 rad/s (a 2 N, 50 ms hand-guide push "
-    "along z) is a growing q4 oscillation about the hold point, +/-0.5 rad after 2 s; its error "
-    "crosses zero within 0.3 s, so the tracking watchdog does not fault",
-)
 def test_hold_after_a_hand_guided_push_settles() -> None:
     """Hand-guided with a 2 N push along z for 50 ms, then hold: within 2 s the arm rests at the
     hold setpoint (every joint within 0.05 rad of it over the following second)."""
@@ -564,12 +541,6 @@ def test_hold_after_a_hand_guided_push_settles() -> None:
     assert worst < 0.05, worst
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="arm control (q4), as above: at start the disabled wrist sinks (q4 -0.52 -> -1.31 rad, "
-    "its limit, in ~0.4 s); enabled at 0.3 s, while it falls at ~3 rad/s, hold oscillates q4 "
-    "between about -1.0 and -1.31 rad for good: never still, so the RCM cannot be registered",
-)
 def test_enabled_while_the_wrist_sinks_the_arm_comes_to_rest() -> None:
     """Enabled 0.3 s after start (the disabled wrist still sinking), the arm comes to rest in hold
     within 3 s: registering the RCM becomes allowed."""
