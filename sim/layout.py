@@ -30,19 +30,6 @@ FORCEPS = slice(6, 9)
 SLAVE = 9
 MASTER = 10
 N_CHAMBERS = 2 * N_ACT - 1  # the bellows has one
-ACTUATOR_NAMES = (
-    "q0",
-    "q1",
-    "q2",
-    "q3",
-    "q4",
-    "q5",
-    "forceps_phi1",
-    "forceps_phi_gL",
-    "forceps_phi_gR",
-    "grasper",
-    "master",
-)
 
 # Transmission kinds
 LINEAR = 0  # y = y_off + lin * pos

@@ -16,25 +16,14 @@ from typing import Any
 import numpy as np
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
+from pneuma.robot.model.actuators import ACTUATOR_NAMES
 from pneuma.robot.model.rotations import quat_wxyz
 from pneuma.robot.runtime.core import Result, RobotCore, Snapshot
 from pneuma.robot.runtime.loop import Pacer
 
 ARM_NAMES = ["q0", "q1", "q2", "q3", "q4", "q5"]
 FORCEPS_NAMES = ["q1", "q2", "q3"]
-PRESSURE_NAMES = [
-    "q0",
-    "q1",
-    "q2",
-    "q3",
-    "q4",
-    "q5",
-    "forceps_phi1",
-    "forceps_phi_gL",
-    "forceps_phi_gR",
-    "grasper",
-    "master",
-]
+PRESSURE_NAMES = list(ACTUATOR_NAMES)
 
 
 def _list(a: Any) -> list[float]:

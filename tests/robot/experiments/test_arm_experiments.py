@@ -6,25 +6,16 @@ where the paper gives a target (2 Hz, zeta 0.5), a band around it.
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import pytest
+from _runner import run_fast
 from pneuma.robot.control.arm import YawInertiaModel
 from pneuma.robot.experiments.arm import FIG10_POSES_DEG, FIXED_KPP
-from pneuma.robot.experiments.registry import EXPERIMENTS
 from pneuma.robot.experiments.rig import make_plant
 from pneuma.robot.model import arm as am
 
-
-def _run(name: str, **overrides: float) -> dict[str, object]:
-    exp = EXPERIMENTS[name]
-    sets = {k: str(v) for k, v in {**exp.fast, **overrides}.items()}
-    fractions: list[float] = []
-    outcome = exp.run(exp.resolve(sets), fractions.append)
-    assert fractions[-1] == 1.0, "the progress reaches 100 %"
-    assert all(b >= a for a, b in itertools.pairwise(fractions)), "progress is monotone"
-    return outcome.metrics
+_run = run_fast
 
 
 @pytest.fixture(scope="module")

@@ -6,22 +6,14 @@ the paper's figure, the paper's figure is the threshold (seed 000 4.1-4.2).
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import pytest
+from _runner import run_fast
 from pneuma.robot.errors import ParameterError
 from pneuma.robot.experiments.registry import EXPERIMENTS
 
-
-def _run(name: str, **overrides: float) -> dict[str, object]:
-    exp = EXPERIMENTS[name]
-    sets = {k: str(v) for k, v in {**exp.fast, **overrides}.items()}
-    fractions: list[float] = []
-    outcome = exp.run(exp.resolve(sets), fractions.append)
-    assert fractions[-1] == 1.0, "the progress reaches 100 %"
-    assert all(b >= a for a, b in itertools.pairwise(fractions)), "progress is monotone"
-    return outcome.metrics
+_run = run_fast
 
 
 def test_tracking_q1_meets_the_papers_mean_error() -> None:

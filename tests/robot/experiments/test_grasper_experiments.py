@@ -6,22 +6,13 @@ margin the paper's own scatter allows (seed 001 7.1-7.3, section 6).
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import pytest
+from _runner import run_fast
 from pneuma.robot.control import stability
-from pneuma.robot.experiments.registry import EXPERIMENTS
 
-
-def _run(name: str, **overrides: float) -> dict[str, object]:
-    exp = EXPERIMENTS[name]
-    sets = {k: str(v) for k, v in {**exp.fast, **overrides}.items()}
-    fractions: list[float] = []
-    outcome = exp.run(exp.resolve(sets), fractions.append)
-    assert fractions[-1] == 1.0, "the progress reaches 100 %"
-    assert all(b >= a for a, b in itertools.pairwise(fractions)), "progress is monotone"
-    return outcome.metrics
+_run = run_fast
 
 
 def test_free_motion_estimate_is_better_with_the_viscosity_term() -> None:
