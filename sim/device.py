@@ -29,11 +29,19 @@ SAFE_V = np.full(11, 5.0)
 
 
 class SimDevice:
-    def __init__(self, session: zenoh.Session, robot_id: str, rate_hz: float = 1000.0, seed: int = 0) -> None:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        robot_id: str,
+        rate_hz: float = 1000.0,
+        seed: int = 0,
+        watchdog_s: float = BOARD_WATCHDOG_S,
+    ) -> None:
         env = Environment(gripper_object=GripperObject(enabled=True), hand=OperatorHand(enabled=True))
         self.plant = Plant(env=env, mismatch=Mismatch(seed=seed), sensor_seed=seed + 1)
         self.cal = Calibration.nominal()
         self.period = 1.0 / rate_hz
+        self.watchdog_s = watchdog_s
         self._lock = threading.Lock()
         self._cmd: RawValves | None = None
         self._cmd_time = -1.0
@@ -63,7 +71,7 @@ class SimDevice:
         now = time.monotonic()
         with self._lock:
             cmd, age = self._cmd, now - self._cmd_time
-        if cmd is None or age > BOARD_WATCHDOG_S:
+        if cmd is None or age > self.watchdog_s:
             if not self._safe:
                 self.watchdog_trips += 1
             self._safe = True

@@ -33,6 +33,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--publish-hz", type=float, default=150.0, help="state publishing rate (default 150)")
     p.add_argument(
+        "--servo-timeout-ms",
+        type=float,
+        default=None,
+        help="a pivot stream silent this long returns to hold (default 50 ms). Raise it only on a "
+        "host without real-time scheduling",
+    )
+    p.add_argument(
         "--sensor-timeout-ms",
         type=float,
         default=None,
@@ -67,12 +74,16 @@ def run(args: argparse.Namespace) -> int:
         where = args.listen or DEFAULT_ENDPOINT
         raise ParameterError(f"cannot open the Zenoh session listening on {where}: {exc}") from None
     params = NOMINAL
-    if args.sensor_timeout_ms is not None:
-        if not 5.0 <= args.sensor_timeout_ms <= 500.0:
-            raise ParameterError(f"--sensor-timeout-ms {args.sensor_timeout_ms} outside [5, 500]")
-        params = dataclasses.replace(
-            NOMINAL, safety=dataclasses.replace(NOMINAL.safety, sensor_stale_s=args.sensor_timeout_ms / 1e3)
-        )
+    safety = NOMINAL.safety
+    for flag, value, name in (
+        ("--sensor-timeout-ms", args.sensor_timeout_ms, "sensor_stale_s"),
+        ("--servo-timeout-ms", args.servo_timeout_ms, "servo_timeout_s"),
+    ):
+        if value is not None:
+            if not 5.0 <= value <= 500.0:
+                raise ParameterError(f"{flag} {value} outside [5, 500]")
+            safety = dataclasses.replace(safety, **{name: value / 1e3})
+    params = dataclasses.replace(NOMINAL, safety=safety)
     io: SimIO | DeviceIO = DeviceIO(session, args.id) if args.io == "device" else SimIO(params)
     core = RobotCore(io, params, instrument=Instrument(args.instrument), rate_hz=args.rate_hz)
     node = RobotNode(core, args.id, session, pacer, publish_hz=args.publish_hz)

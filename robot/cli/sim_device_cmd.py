@@ -20,6 +20,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--zenoh-config", type=Path, help="a Zenoh config file instead of --connect")
     p.add_argument("--rate-hz", type=float, default=1000.0, help="board rate (default 1000)")
+    p.add_argument(
+        "--watchdog-ms",
+        type=float,
+        default=30.0,
+        help="no valid command this long puts the valves in the safe state (default 30 ms; "
+        "raise it only on a host without real-time scheduling)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -40,7 +47,9 @@ def run(args: argparse.Namespace) -> int:
         session = zenoh.open(client_config(args.connect, args.zenoh_config))
     except zenoh.ZError as exc:
         raise ParameterError(f"cannot open the Zenoh session to {args.connect}: {exc}") from None
-    device = SimDevice(session, args.id, args.rate_hz)
+    if not 5.0 <= args.watchdog_ms <= 1000.0:
+        raise ParameterError(f"--watchdog-ms {args.watchdog_ms} outside [5, 1000]")
+    device = SimDevice(session, args.id, args.rate_hz, watchdog_s=args.watchdog_ms / 1e3)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

@@ -119,7 +119,7 @@ class RobotNode:
             return
         self._servo_seq = msg.seq
         self._servo_wall = now
-        result = self.core.servo_pivot(np.array(msg.position), self.core.time_s)
+        result = self.core.servo_pivot(np.array(msg.position))
         if not result.ok:
             self._drop(f"servo_jp: {result.reason}")
 

@@ -128,6 +128,7 @@ class RobotCore:
         self.pivot_cmd: F64 | None = None  # the rate-limited one the IK follows
         self.last_servo_time: float | None = None
         self._limit_note = ""
+        self._pending_servo: F64 | None = None
         self.still_s = 0.0
         self._recent_q: deque[F64] = deque(maxlen=max(2, round(params.safety.still_time_s * rate_hz)))
         self.track_bad_s = np.zeros(6)
@@ -251,22 +252,28 @@ class RobotCore:
             self.io.set_hand_guide_force(np.asarray(force, dtype=float))
             return OK
 
-    def servo_pivot(self, position: F64, now: float) -> Result:
-        """A streamed pivot setpoint: limited into the allowed set before it reaches a controller."""
-        with self.lock:
-            if self.state != State.ENABLED or self.mode != Mode.PIVOT:
-                return Result(
-                    False,
-                    f"servo_jp needs ENABLED in pivot mode; the robot is "
-                    f"{self.state.value} in {self.mode.value}",
-                )
-            target, note = self._limit_pivot(np.asarray(position, dtype=float))
-            self.pivot_target = target
-            self.last_servo_time = now
-            if note and note != self._limit_note:
-                self._event("setpoint_limited", note)
-            self._limit_note = note
-            return OK
+    def servo_pivot(self, position: F64, now: float | None = None) -> Result:
+        """A streamed pivot setpoint. It is handed over without waiting for the control loop (a
+        loop running behind must not starve the stream) and limited into the allowed set at the
+        next tick, before it reaches a controller."""
+        state, mode = self.state, self.mode
+        if state != State.ENABLED or mode != Mode.PIVOT:
+            return Result(
+                False, f"servo_jp needs ENABLED in pivot mode; the robot is {state.value} in {mode.value}"
+            )
+        self._pending_servo = np.array(position, dtype=float)
+        return OK
+
+    def _take_servo(self, now: float) -> None:
+        position, self._pending_servo = self._pending_servo, None
+        if position is None or self.state != State.ENABLED or self.mode != Mode.PIVOT:
+            return
+        target, note = self._limit_pivot(position)
+        self.pivot_target = target
+        self.last_servo_time = now
+        if note and note != self._limit_note:
+            self._event("setpoint_limited", note)
+        self._limit_note = note
 
     def set_commanders(self, names: set[str]) -> None:
         with self.lock:
@@ -397,6 +404,7 @@ class RobotCore:
                 if causes and self.state in (State.ENABLED, State.PAUSED):
                     self._fault(causes)
                     idle = vent = True
+                self._take_servo(now)
                 self._servo_watchdog(now)
                 self.volts = SAFE_VOLTS.copy() if idle else self._control(self.frame)
             frame = self.io.exchange(SAFE_VOLTS if idle else self.volts, vent)

@@ -63,6 +63,8 @@ class Pacer:
                 if late > self.period:
                     self.missed += 1
             next_due += self.period
+            if self.clock() >= next_due:
+                time.sleep(0)  # behind: still let the network threads in between ticks
 
     def stats(self) -> TimingStats:
         with self._lock:
