@@ -189,14 +189,6 @@ class Plant:
         self.tick += 1
         return self.read()
 
-    def run(self, valve_v: F64, duration_s: float) -> SensorFrame:
-        """Hold one valve command for ``duration_s`` (whole ticks); returns the last frame."""
-        frame = None
-        for _ in range(max(1, round(duration_s / self.integrator.tick_s))):
-            frame = self.step(valve_v)
-        assert frame is not None
-        return frame
-
     # ----------------------------------------------------------------------------------- outputs
     @property
     def time_s(self) -> float:

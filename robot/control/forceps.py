@@ -45,16 +45,12 @@ class ForcepsFriction:
 
     def coulomb(self, direction: F64, q1_rad: float) -> F64:
         """The Coulomb part of eq. (4) for a direction in [-1, 1] per joint."""
-        capstan = np.exp(2.0 * self.mu_1 * abs(q1_rad))
-        return np.asarray(self.D_nm) * np.asarray(direction) * np.array([1.0, capstan, capstan])
+        return fm.coulomb_model(direction, q1_rad, np.asarray(self.D_nm), self.mu_1)
 
     def torque(self, phi_dot: F64, q1_rad: float, deadband_rad_s: float) -> F64:
-        """Z of eq. (4): C phi' + D sgn(phi') (times exp(2 mu |q1|) on the fingers)."""
-        v = np.asarray(phi_dot, dtype=float)
-        sgn = np.where(np.abs(v) > deadband_rad_s, np.sign(v), 0.0)
-        capstan = np.exp(2.0 * self.mu_1 * abs(q1_rad))
-        return np.asarray(self.C_nm_s_per_rad) * v + np.asarray(self.D_nm) * sgn * np.array(
-            [1.0, capstan, capstan]
+        """Z of eq. (4) with these parameters."""
+        return fm.friction_model(
+            phi_dot, q1_rad, np.asarray(self.C_nm_s_per_rad), np.asarray(self.D_nm), self.mu_1, deadband_rad_s
         )
 
 

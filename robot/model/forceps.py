@@ -61,13 +61,15 @@ def tau_q_from_tau_phi(tau_phi_nm: Vec) -> Vec:
     return np.asarray(J_LINK_INV_T @ np.asarray(tau_phi_nm, dtype=np.float64))
 
 
-def friction_torque(
+def friction_model(
     phi_dot_rad_s: Vec,
     q1_rad: float,
-    p: ForcepsParams = NOMINAL.forceps,
+    C_nm_s_per_rad: Vec,
+    D_nm: Vec,
+    mu_1: float,
     velocity_deadband_rad_s: float = 0.0,
 ) -> Vec:
-    """Joint dynamics Z of seed 000 eq. (4) with the Table 1 parameters, N m.
+    """Joint dynamics Z of seed 000 eq. (4) for given C, D (per mechanical joint) and mu, N m.
 
     Z_1 = C_1 phi1' + D_1 sgn(phi1');  Z_g = C_g phi_g' + D_g sgn(phi_g') exp(2 mu |q1|) for both
     fingers: the capstan factor of the wires wrapping the first joint's pulleys. With a dead band,
@@ -75,10 +77,30 @@ def friction_torque(
     """
     v = np.asarray(phi_dot_rad_s, dtype=np.float64)
     sgn = np.where(np.abs(v) > velocity_deadband_rad_s, np.sign(v), 0.0)
-    C = np.array([p.C1_nm_s_per_rad, p.Cg_nm_s_per_rad, p.Cg_nm_s_per_rad])
-    D = np.array([p.D1_nm, p.Dg_nm, p.Dg_nm])
-    capstan = math.exp(2.0 * p.mu_1 * abs(q1_rad))
-    return np.asarray(C * v + D * sgn * np.array([1.0, capstan, capstan]))
+    return np.asarray(C_nm_s_per_rad) * v + coulomb_model(sgn, q1_rad, D_nm, mu_1)
+
+
+def coulomb_model(direction: Vec, q1_rad: float, D_nm: Vec, mu_1: float) -> Vec:
+    """The Coulomb part of eq. (4) for a direction in [-1, 1] per joint (capstan on the fingers)."""
+    capstan = math.exp(2.0 * mu_1 * abs(q1_rad))
+    return np.asarray(D_nm) * np.asarray(direction) * np.array([1.0, capstan, capstan])
+
+
+def friction_torque(
+    phi_dot_rad_s: Vec,
+    q1_rad: float,
+    p: ForcepsParams = NOMINAL.forceps,
+    velocity_deadband_rad_s: float = 0.0,
+) -> Vec:
+    """Eq. (4) with the Table 1 parameters (see :func:`friction_model`), N m."""
+    return friction_model(
+        phi_dot_rad_s,
+        q1_rad,
+        np.array([p.C1_nm_s_per_rad, p.Cg_nm_s_per_rad, p.Cg_nm_s_per_rad]),
+        np.array([p.D1_nm, p.Dg_nm, p.Dg_nm]),
+        p.mu_1,
+        velocity_deadband_rad_s,
+    )
 
 
 R_TOOL_FORCEPS = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
