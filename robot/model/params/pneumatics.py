@@ -11,6 +11,14 @@ from dataclasses import dataclass
 from pneuma.robot.model._param import SEED_ARM, SEED_FORCEPS, SEED_GRASPER, group, param
 from pneuma.robot.model.params._common import _deg
 
+M5_CONDUCTANCE = 1.12e-9
+M5_SOURCE = (
+    f"{SEED_GRASPER} Table 3 for its MPYE-5-M5-010-B: effective area K_sv x 5 V = 3.14 mm^2 with "
+    "K_f = 0.121, i.e. G = K_f P S_e / sqrt(R theta), an ISO 6358 C = K_f S_e / (rho0 sqrt(R theta)) "
+    "fully open (the catalogue's 100 l/min reads 3.9e-9 before the losses of fittings and tubes)"
+)
+"""The smallest MPYE valve, whose flow seed 001 characterises (forceps, grasper, wrist roll)."""
+
 
 @dataclass(frozen=True)
 class Air:
@@ -114,14 +122,7 @@ class ArmPneumatics:
 @dataclass(frozen=True)
 class ForcepsPneumatics:
     supply_gauge_pa: float = param(500e3, f"not given in {SEED_FORCEPS}; as {SEED_GRASPER}")
-    valve_conductance_m3_per_s_pa: float = param(
-        1.12e-9,
-        f"as {SEED_GRASPER}, whose Table 3 gives for its MPYE-5-M5-010-B an effective area K_sv x 5 V "
-        "= 3.14 mm^2 "
-        "with K_f = 0.121, i.e. G = K_f P S_e / sqrt(R theta), an ISO 6358 C = K_f S_e / (rho0 "
-        "sqrt(R theta)) fully open (the catalogue's 100 l/min reads 3.9e-9 before the losses of "
-        "fittings and tubes)",
-    )
+    valve_conductance_m3_per_s_pa: float = param(M5_CONDUCTANCE, f"as the grasper's: {M5_SOURCE}")
     cylinder: Cylinder = param(
         Cylinder(0.010, 0.004, 0.015, 0.3e-6, 200.0),
         f"{SEED_FORCEPS} 2.1: SMC CJX2B10-15, three of them; seal drag not given: 200 N s/m, "
@@ -136,13 +137,7 @@ class ForcepsPneumatics:
 @dataclass(frozen=True)
 class GrasperPneumatics:
     supply_gauge_pa: float = param(500e3, f"{SEED_GRASPER} Table 3: P_s = 500 kPa")
-    valve_conductance_m3_per_s_pa: float = param(
-        1.12e-9,
-        f"{SEED_GRASPER} Table 3 for its MPYE-5-M5-010-B: effective area K_sv x 5 V = 3.14 mm^2 "
-        "with K_f = 0.121, i.e. G = K_f P S_e / sqrt(R theta), an ISO 6358 C = K_f S_e / (rho0 "
-        "sqrt(R theta)) fully open (the catalogue's 100 l/min reads 3.9e-9 before the losses of "
-        "fittings and tubes)",
-    )
+    valve_conductance_m3_per_s_pa: float = param(M5_CONDUCTANCE, M5_SOURCE)
     slave: Cylinder = param(
         Cylinder(0.016, 0.005, 0.010, 0.3e-6), f"{SEED_GRASPER} 4: SMC CJ2B16-10Z, 16 mm bore"
     )
