@@ -87,7 +87,7 @@ class Tube:
 class ArmPneumatics:
     supply_gauge_pa: float = param(600e3, f"{SEED_ARM} 3.3: P_s = 600 kPa")
     valve_conductance_m3_per_s_pa: tuple[float, ...] = param(
-        (3.9e-9, 3.9e-9, 3.9e-9, 3.9e-9, 3.9e-9, 1.12e-9),
+        (3.9e-9, 3.9e-9, 3.9e-9, 3.9e-9, 3.9e-9, M5_CONDUCTANCE),
         f"{SEED_ARM} names no valve. J0-J4: an MPYE-5-1/8-LF (350 l/min catalogue) with the losses "
         f"{SEED_GRASPER} Table 3 shows for the M5, 3.5 x 1.12e-9 (with the M5's flow their force "
         "loops of Table 1 are as slow as their position loops); the small roll vane J5: the M5 of "
