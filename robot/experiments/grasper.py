@@ -4,6 +4,7 @@ bilateral experiments, and the haptic-gain stability limit of section 6."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from pneuma.robot.control.grasper import MasterController, SlaveController
@@ -128,15 +129,24 @@ def run_angle(p: dict[str, float], progress: Progress) -> Outcome:
     )
 
 
+def squeeze_twice(t: float) -> float:
+    """Grip closure of 7.3: open while settling, then past the contact and two squeezes."""
+    s = max(t - SETTLE_S, 0.0)
+    return min(1.0, 0.75 + 0.25 * math.sin(math.pi * s / 2.0) ** 2) if s > 0 else 0.3
+
+
 def bilateral_run(
     beta: float,
     angle_rad: float,
-    duration_s: float,
+    run_s: float,
     progress: Progress,
     stiffness_nm_per_m: float = SENSOR_JIG_NM_PER_M,
+    grip: Callable[[float], float] | None = None,
 ) -> dict[str, np.ndarray]:
-    """The operator's hand squeezes the master; the slave follows (eq. (13)) and grasps the jig;
-    the handle displays beta times the estimated torque (eq. (22)). Returns the time series."""
+    """The operator's hand squeezes the master (``grip(t)``, default: close to just past the
+    contact, then squeeze and release twice as in 7.3); the slave follows (eq. (13)) and grasps the
+    object; the handle displays beta times the estimated torque (eq. (22)). Runs ``run_s`` and
+    returns the time series."""
     x_c = gm.piston_position(angle_rad)
     env = Environment(
         gripper_object=GripperObject(enabled=True, contact_x_s_m=x_c, stiffness_nm_per_m=stiffness_nm_per_m),
@@ -153,10 +163,7 @@ def bilateral_run(
     }
 
     def control(t: float, f: SensorFrame) -> np.ndarray:
-        # grip: close to just past the contact, then squeeze and release twice (7.3)
-        s = max(t - SETTLE_S, 0.0)
-        closure = min(1.0, 0.75 + 0.25 * math.sin(math.pi * s / 2.0) ** 2) if s > 0 else 0.3
-        plant.set_hand_grip(closure)
+        plant.set_hand_grip((grip or squeeze_twice)(t))
         x_m = f.master_encoder_m
         x_sr = alpha * master.filtered_x_m(x_m)
         u[9] = slave.step(f.grasper_encoder_m, f.pressure_gauge_pa, x_sr)
@@ -173,13 +180,13 @@ def bilateral_run(
         log["x_s"].append(tr.grasper_x_s_m)
         log["x_m"].append(tr.master_x_m_m)
 
-    run_loop(plant, SETTLE_S + duration_s, control, record, progress)
+    run_loop(plant, run_s, control, record, progress)
     return {k: np.array(v) for k, v in log.items()}
 
 
 def run_bilateral(p: dict[str, float], progress: Progress) -> Outcome:
     """Bilateral grasp of the sensor at beta = 12 (7.3, Fig. 15)."""
-    log = bilateral_run(p["beta"], math.radians(p["angle_deg"]), p["duration_s"], progress)
+    log = bilateral_run(p["beta"], math.radians(p["angle_deg"]), SETTLE_S + p["duration_s"], progress)
     after = log["t_s"] > SETTLE_S + 0.5
     grasping = after & (log["tau_est"] > 0.01)
     ratio = (
@@ -262,31 +269,15 @@ EXPERIMENTS = [
 def _hold_grasp(beta: float, duration_s: float, progress: Progress) -> np.ndarray:
     """Hold a Table 3 organ (K_o) at 25 deg with a constant grip at ``beta``; the master's
     displacement x_m over time (the loop's oscillation shows there first)."""
-    x_c = gm.piston_position(math.radians(25.0))
-    env = Environment(
-        gripper_object=GripperObject(enabled=True, contact_x_s_m=x_c, stiffness_nm_per_m=60.2),
-        hand=OperatorHand(enabled=True),
+    log = bilateral_run(
+        beta,
+        math.radians(25.0),
+        duration_s,
+        progress,
+        stiffness_nm_per_m=60.2,
+        grip=lambda t: 0.8 if t > 0.3 else 0.3,
     )
-    plant = make_plant(env)
-    slave = SlaveController(plant.nominal)
-    master = MasterController(plant.nominal)
-    master.beta = beta
-    alpha = plant.nominal.grasper.alpha_1
-    u = np.full(11, 5.0)
-    x_m: list[float] = []
-
-    def control(t: float, f: SensorFrame) -> np.ndarray:
-        plant.set_hand_grip(0.8 if t > 0.3 else 0.3)
-        x_sr = alpha * master.filtered_x_m(f.master_encoder_m)
-        u[9] = slave.step(f.grasper_encoder_m, f.pressure_gauge_pa, x_sr)
-        u[10] = master.step(f.master_encoder_m, f.pressure_gauge_pa, slave.tau_ext_nm)
-        return u
-
-    def record(t: float, f: SensorFrame) -> None:
-        x_m.append(plant.truth().master_x_m_m)
-
-    run_loop(plant, duration_s, control, record, progress)
-    return np.array(x_m)
+    return log["x_m"]
 
 
 def growth_rate_per_s(x: np.ndarray, start_s: float, window_s: float = 1.0, tick_s: float = 1e-3) -> float:
