@@ -29,10 +29,20 @@ pneuma/<id>/pressures              robot ->   Pressures (chambers, gauge)
 pneuma/<id>/sim/truth              robot ->   SimTruth (simulated IO only)
 pneuma/<id>/timing                 robot ->   Timing
 pneuma/<id>/events                 robot ->   Event (refusals, dropped messages, timeouts)
+pneuma/<id>/command_log            robot ->   CommandLog (every command, who sent it, its result)
+pneuma/<id>/info                   queryable  RobotInfo (limits, instrument, URDF)
 pneuma/<id>/pivot/servo_jp         -> robot   ServoPivot (a stream)
 pneuma/<id>/cmd/<verb>             queryable  see COMMANDS; replies Reply
 pneuma/<id>/commanders/<name>      liveliness a commander's presence (console, script)
+pneuma/<id>/replay/control         queryable  ReplayControl; replies ReplayStatus (``pneuma replay`` only)
+pneuma/<id>/replay/status          replay ->  ReplayStatus, ~5 Hz (``pneuma replay`` only)
 =================================  =========  ==============================================
+
+A command query may carry an attachment: the UTF-8 name of who sent it (``console:alice``), which the
+robot repeats in its ``command_log``.
+
+The HTTP API of the console (``pneuma server``) speaks the same messages plus the request and response
+bodies at the end of this module.
 """
 
 from __future__ import annotations
@@ -42,7 +52,7 @@ import math
 from enum import StrEnum
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 PREFIX = "pneuma"
 SCHEMA_VERSION = 1
@@ -76,6 +86,8 @@ PRESSURES = "pressures"
 SIM_TRUTH = "sim/truth"
 TIMING = "timing"
 EVENTS = "events"
+COMMAND_LOG = "command_log"
+INFO = "info"
 PIVOT_SERVO_JP = "pivot/servo_jp"
 CMD = "cmd"
 COMMANDERS = "commanders"
@@ -151,7 +163,7 @@ class OperatingState(Published):
     register_rcm_reason: str
     """Why registering is not allowed now (empty when it is)."""
     commanders: list[str]
-    io: Literal["sim", "device"]
+    io: Literal["sim", "device", "replay"]
 
 
 class JointState(Published):
@@ -179,7 +191,9 @@ class PivotState(Published):
 
 
 class ForcepsWrench(Published):
-    frame: str = "tool_tip"
+    frame: str = "forceps"
+    """Seed 000 Fig. 4: x along the shaft, z where q1 bends, y where q2 bends
+    (``robot.model.forceps.R_TOOL_FORCEPS`` turns it into ``tool_tip``)."""
     force: list[Finite] = Field(min_length=3, max_length=3, description="Estimated tip force, N.")
     force_valid: list[bool] = Field(min_length=3, max_length=3)
     """False where eq. (8) of seed 000 is singular for that component (the value is then 0)."""
@@ -202,6 +216,7 @@ class SimTruth(Published):
     arm_position: list[Finite]
     forceps_position: list[Finite]
     jig_force: list[Finite]
+    """The force the forceps tip applies to the jig, forceps frame (as ForcepsWrench)."""
     grasp_force: Finite
     grasper_torque_nm: Finite
     wall_force: list[Finite]
@@ -220,6 +235,44 @@ class Timing(Published):
 class Event(Published):
     kind: str
     detail: str
+
+
+class CommandLog(Published):
+    """One command the robot received: what, from whom, and what came of it."""
+
+    verb: str
+    payload: str
+    """The payload as received (JSON text, possibly malformed)."""
+    who: str
+    ok: bool
+    reason: str = ""
+
+
+class PivotLimits(Message):
+    yaw_rad: list[Finite] = Field(min_length=2, max_length=2)
+    pitch_rad: list[Finite] = Field(min_length=2, max_length=2)
+    depth_m: list[Finite] = Field(min_length=2, max_length=2)
+    roll_rad: list[Finite] = Field(min_length=2, max_length=2)
+    cone_half_angle_rad: Finite
+
+
+class RobotInfo(Message):
+    """What a robot is: asked once by whoever connects (queryable ``info``)."""
+
+    schema_version: int = SCHEMA_VERSION
+    robot_id: str
+    io: Literal["sim", "device", "replay"]
+    instrument: Instrument
+    rate_hz: Finite
+    publish_hz: Finite
+    arm_joint_names: list[str]
+    forceps_joint_names: list[str]
+    pivot_limits: PivotLimits
+    haptic_gain_max: Finite
+    default_rcm_m: list[Finite] = Field(min_length=3, max_length=3)
+    servo_timeout_s: Finite
+    urdf: str
+    """The arm with its instrument, as built from the robot's parameters."""
 
 
 # --------------------------------------------------------------------------------- -> robot in
@@ -248,6 +301,15 @@ class HandGuideForceCmd(Message):
         return v
 
 
+class ForcepsCmd(Message):
+    q_rad: list[Finite] = Field(min_length=3, max_length=3, description="q1, q2, q3 of seed 000 eq. (1)")
+
+
+class JigCmd(Message):
+    jig: Literal["none", "z", "y", "grasp"]
+    """Simulation: the force-sensor jig of seed 000 4.2 at the forceps."""
+
+
 class GripCmd(Message):
     closure: Finite = Field(ge=0.0, le=1.0)
 
@@ -268,6 +330,8 @@ COMMANDS: dict[str, type[Message]] = {
     "haptic_gain": HapticGainCmd,
     "hand_guide_force": HandGuideForceCmd,
     "grip": GripCmd,
+    "forceps": ForcepsCmd,
+    "sim_jig": JigCmd,
 }
 """Command verbs (``pneuma/<id>/cmd/<verb>``) and their payloads; no payload means ``{}``."""
 
@@ -305,7 +369,8 @@ def decode(model: type[Message], payload: bytes | str | None) -> Any:
     if not isinstance(raw, dict):
         raise ProtocolError(f"expected a JSON object with fields {_fields(model)}")
     try:
-        return model.model_validate(raw)
+        # JSON mode: strict about types, while enums are read from their string values
+        return model.model_validate_json(json.dumps(raw))
     except ValidationError as exc:
         raise ProtocolError(f"{describe_validation(exc)} (valid fields: {_fields(model)})") from None
 
@@ -321,3 +386,129 @@ def _fields(model: type[Message]) -> str:
 
 def finite(values: list[float]) -> bool:
     return all(math.isfinite(v) for v in values)
+
+
+# ------------------------------------------------------------------------ HTTP request bodies
+class PivotSetpoint(Message):
+    """``PUT /api/robots/{id}/pivot``: a pivot target about the registered RCM."""
+
+    yaw_rad: Finite
+    pitch_rad: Finite
+    depth_m: Finite
+    roll_rad: Finite = 0.0
+
+    def as_list(self) -> list[float]:
+        return [self.yaw_rad, self.pitch_rad, self.depth_m, self.roll_rad]
+
+
+class PivotNudge(Message):
+    """``POST /api/robots/{id}/pivot/nudge``: move the pivot target by these amounts."""
+
+    d_yaw_rad: Finite = Field(default=0.0, ge=-0.2, le=0.2)
+    d_pitch_rad: Finite = Field(default=0.0, ge=-0.2, le=0.2)
+    d_depth_m: Finite = Field(default=0.0, ge=-0.02, le=0.02)
+    d_roll_rad: Finite = Field(default=0.0, ge=-0.2, le=0.2)
+
+    def as_list(self) -> list[float]:
+        return [self.d_yaw_rad, self.d_pitch_rad, self.d_depth_m, self.d_roll_rad]
+
+
+class LeaseRequest(Message):
+    """``POST /api/robots/{id}/lease``: take control; ``takeover`` takes it from another holder."""
+
+    takeover: bool = False
+
+
+# ----------------------------------------------------------------------- HTTP response bodies
+class LeaseInfo(Message):
+    holder: str | None
+    """Who holds control (a token's name), or null."""
+    via: Literal["api", "browser"] | None = None
+    since_s: Finite | None = None
+    """Seconds since it was taken."""
+    expires_in_s: Finite | None = None
+    """An API lease lapses after this long without a command from its holder."""
+
+
+class RobotSummary(Message):
+    id: str
+    online: bool
+    io: Literal["sim", "device", "replay"] | None
+    instrument: Instrument | None
+    state: State | None
+    mode: Mode | None
+    lease: LeaseInfo
+    operator_url: str
+    monitor_url: str
+
+
+class RobotStateView(Message):
+    """``GET /api/robots/{id}/state`` and each message of its stream."""
+
+    id: str
+    online: bool
+    age_s: Finite | None
+    """Seconds since the robot's operating state was last heard (null: never)."""
+    operating_state: OperatingState | None
+    arm_js: list[Finite] | None
+    forceps_js: list[Finite] | None
+    tool_position_m: list[Finite] | None
+    rcm_m: list[Finite] | None
+    pivot_measured: list[Finite] | None
+    pivot_setpoint: list[Finite] | None
+    rcm_error_m: Finite | None
+    tip_force_n: list[Finite] | None
+    grasp_force_n: Finite | None
+    grasp_torque_nm: Finite | None
+    displayed_torque_nm: Finite | None = None
+    """The torque the master handle displays: beta x the estimate (seed 001 eq. (22))."""
+    true_tip_force_n: list[Finite] | None
+    """The simulation's true jig force, when simulated."""
+    lease: LeaseInfo
+    console_target: list[Finite] | None
+    """The pivot target the console streams, [yaw, pitch, depth, roll]."""
+
+
+class CommandResult(Message):
+    ok: bool
+    command: str
+    error: str | None = None
+    state: OperatingState | None = None
+
+
+class ApiError(Message):
+    detail: str
+
+
+# ------------------------------------------------------------------------------------- replay
+REPLAY_CONTROL = "replay/control"
+REPLAY_STATUS = "replay/status"
+
+
+class ReplayControl(Message):
+    """``replay/control`` (a query to ``pneuma replay``): pause, play or seek; an empty query (action
+    ``status``) only asks for the status. Replied with :class:`ReplayStatus`, or an error Reply."""
+
+    action: Literal["pause", "play", "seek", "status"] = "status"
+    t_s: Finite | None = Field(default=None, ge=0.0, description="Seek target, s from the recording's start.")
+    speed: Finite | None = Field(default=None, ge=0.01, le=100.0, description="New playback speed.")
+
+    @model_validator(mode="after")
+    def _seek_has_target(self) -> ReplayControl:
+        if self.action == "seek" and self.t_s is None:
+            raise ValueError("seek needs t_s (s from the recording's start)")
+        return self
+
+
+class ReplayStatus(Message):
+    """Where a replay is: replied to ``replay/control`` and published on ``replay/status``."""
+
+    t_s: Finite
+    """Playhead, s from the recording's start."""
+    duration_s: Finite
+    paused: bool
+    speed: Finite
+    file: str
+    at_end: bool = False
+    """Stopped at the last frame (without ``--loop``); play starts again from the beginning."""
+    loop: bool = False

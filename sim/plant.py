@@ -33,6 +33,9 @@ from pneuma.sim.world import Environment, IntegratorConfig, Mismatch
 
 F64 = NDArray[np.float64]
 VALVE_CENTRE_V = NOMINAL.pneumatics.valve.centre_v
+HAND_DAMPING_N_S_PER_M = 25.0
+"""A hand holding the tool resists its motion: arm-hand damping of the order of 10-50 N s/m is what
+human-arm impedance studies report; 25 N s/m keeps a guided tip from overshooting."""
 
 
 @dataclass(frozen=True)
@@ -139,7 +142,8 @@ class Plant:
         self.hand_ref_m = closure * self.nominal.grasper.master.x_m_max_m
 
     def set_hand_guide_force(self, force_base_n: F64) -> None:
-        """A hand on the instrument pushing the tool tip with ``force_base_n`` (N, base frame)."""
+        """A hand on the instrument pushing the tool tip with ``force_base_n`` (N, base frame); while
+        it pushes, it also damps the tip (``HAND_DAMPING_N_S_PER_M``); a zero force lets go."""
         f = np.asarray(force_base_n, dtype=float)
         if f.shape != (3,) or not np.all(np.isfinite(f)):
             raise ValueError("hand-guide force must be 3 finite numbers in N")
@@ -159,7 +163,10 @@ class Plant:
         pose = arm_model.forward(self.S[kernel.POS, :6], self.params.arm)
         tau = np.zeros(6)
         if guiding:
-            tau += arm_model.point_jacobian(pose, pose.p_base_tip).T @ self.hand_guide_force_base_n
+            # the hand holds the tool as it pushes: a damper on the tip's velocity besides the push
+            J = arm_model.point_jacobian(pose, pose.p_base_tip)
+            v_tip = J @ self.S[kernel.VEL, :6]
+            tau += J.T @ (self.hand_guide_force_base_n - HAND_DAMPING_N_S_PER_M * v_tip)
         self._wall_force[:] = 0.0
         if wall.enabled:
             axis = pose.R_base_tip[:, 1]

@@ -17,7 +17,9 @@ import numpy as np
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.robot.model.actuators import ACTUATOR_NAMES
+from pneuma.robot.model.pivot import default_rcm
 from pneuma.robot.model.rotations import quat_wxyz
+from pneuma.robot.model.urdf import build_urdf
 from pneuma.robot.runtime.core import Result, RobotCore, Snapshot
 from pneuma.robot.runtime.loop import Pacer
 
@@ -55,6 +57,9 @@ class RobotNode:
         self._stop = threading.Event()
         self.alive = self.session.liveliness().declare_token(P.key(self.id, P.ALIVE))
         self._queryable = self.session.declare_queryable(P.key(self.id, P.CMD, "*"), self._on_command)
+        self.publish_hz = publish_hz
+        self._info: str | None = None
+        self._info_queryable = self.session.declare_queryable(P.key(self.id, P.INFO), self._on_info)
         self._servo_sub = self.session.declare_subscriber(P.key(self.id, P.PIVOT_SERVO_JP), self._on_servo)
         self._commanders: set[str] = set()
         self._cmd_lock = threading.Lock()
@@ -66,17 +71,59 @@ class RobotNode:
     # --------------------------------------------------------------------------------- inbound
     def _on_command(self, query: zenoh.Query) -> None:
         verb = str(query.key_expr).rsplit("/", 1)[-1]
+        payload = query.payload.to_bytes() if query.payload is not None else None
         try:
-            payload = query.payload.to_bytes() if query.payload is not None else None
             result = self.handle(verb, payload)
         except Exception as exc:  # never let a bad query kill the node
             result = Result(False, f"internal error handling {verb}: {exc}")
+        who = "unknown"
+        if query.attachment is not None:
+            who = query.attachment.to_bytes().decode("utf-8", "replace")[:200] or "unknown"
+        self._put(
+            P.COMMAND_LOG,
+            P.CommandLog,
+            verb=verb[:64],
+            payload=(payload or b"").decode("utf-8", "replace")[:2000],
+            who=who,
+            ok=result.ok,
+            reason="" if result.ok else result.reason,
+        )
         reply = P.Reply(ok=result.ok, error=None if result.ok else result.reason, state=self._state_msg())
         enc = zenoh.Encoding("application/json").with_schema(P.encoding_name("reply"))
         if result.ok:
             query.reply(query.key_expr, reply.to_json(), encoding=enc)
         else:
             query.reply_err(reply.to_json(), encoding=enc)
+
+    def info(self) -> P.RobotInfo:
+        p = self.core.p
+        lim = p.pivot
+        return P.RobotInfo(
+            robot_id=self.id,
+            io=self.core.io.kind,
+            instrument=self.core.instrument,
+            rate_hz=self.pacer.rate_hz,
+            publish_hz=self.publish_hz,
+            arm_joint_names=ARM_NAMES,
+            forceps_joint_names=FORCEPS_NAMES,
+            pivot_limits=P.PivotLimits(
+                yaw_rad=list(lim.yaw_range_rad),
+                pitch_rad=list(lim.pitch_range_rad),
+                depth_m=list(lim.depth_range_m),
+                roll_rad=list(lim.roll_range_rad),
+                cone_half_angle_rad=lim.cone_half_angle_rad,
+            ),
+            haptic_gain_max=self.core.beta_max,
+            default_rcm_m=_list(default_rcm(p)),
+            servo_timeout_s=self.core.s.servo_timeout_s,
+            urdf=build_urdf(p),
+        )
+
+    def _on_info(self, query: zenoh.Query) -> None:
+        if self._info is None:
+            self._info = self.info().to_json()
+        enc = zenoh.Encoding("application/json").with_schema(P.encoding_name("robot_info"))
+        query.reply(query.key_expr, self._info, encoding=enc)
 
     def handle(self, verb: str, payload: bytes | None) -> Result:
         """Decode and run one command; refusals and malformed payloads come back as reasons."""
@@ -104,6 +151,10 @@ class RobotNode:
             return core.set_hand_guide_force(np.array(msg.force))
         if isinstance(msg, P.GripCmd):
             return core.set_grip(msg.closure)
+        if isinstance(msg, P.ForcepsCmd):
+            return core.set_forceps(np.array(msg.q_rad))
+        if isinstance(msg, P.JigCmd):
+            return core.set_jig(msg.jig)
         return Result(False, f"unhandled command {verb}")
 
     def _on_servo(self, sample: zenoh.Sample) -> None:
@@ -159,7 +210,7 @@ class RobotNode:
         return dict(
             state=s.state,
             is_homed=True,
-            is_busy=s.mode == P.Mode.PIVOT,
+            is_busy=s.busy,
             mode=s.mode,
             faults=s.faults,
             last_event=s.last_event,
@@ -287,6 +338,6 @@ class RobotNode:
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout=1.0)
-        for obj in (self._queryable, self._servo_sub, self._live_sub, self.alive):
+        for obj in (self._queryable, self._info_queryable, self._servo_sub, self._live_sub, self.alive):
             with contextlib.suppress(zenoh.ZError):
                 obj.undeclare()

@@ -65,6 +65,8 @@ class Snapshot:
     rcm: F64 | None
     register_allowed: Result
     commanders: list[str]
+    busy: bool
+    """Moving to a goal: homing, or a hold setpoint still on its way (CRTK is_busy)."""
     q: F64
     qd: F64
     effort: F64
@@ -122,6 +124,7 @@ class RobotCore:
         self.q_goal = self.q.copy()
         self._ik_from = self._ik_to = self.q.copy()
         self.forceps_hold = np.zeros(3)
+        self.forceps_goal: F64 | None = None  # a commanded forceps pose (phi), approached at a rate
         self.forceps_phi = np.zeros(3)
         self.slave_hold = params.grasper.slave.x_s_max_m / 2.0
         self.pivot_target: F64 | None = None  # the latest accepted stream setpoint
@@ -243,6 +246,41 @@ class RobotCore:
         with self.lock:
             self.grip = closure
             self.io.set_grip(closure)
+            return OK
+
+    def set_forceps(self, q_rad: F64) -> Result:
+        """Move the forceps (q1, q2, q3 of seed 000 eq. (1)) to a pose, at the forceps rate limit."""
+        with self.lock:
+            if self.instrument != Instrument.WRIST_FORCEPS:
+                return Result(
+                    False, f"forceps commands need the wrist forceps; the instrument is {self.instrument}"
+                )
+            if self.state != State.ENABLED or self.mode not in (Mode.HOLD, Mode.PIVOT):
+                return Result(
+                    False,
+                    f"forceps commands need ENABLED in hold or pivot mode; the robot is "
+                    f"{self.state.value} in {self.mode.value}",
+                )
+            fp = self.p.forceps
+            q = np.asarray(q_rad, dtype=float)
+            d = math.degrees
+            bad = [
+                f"q{i + 1} {d(v):.1f} deg outside [{d(lo):.1f}, {d(hi):.1f}] deg"
+                for i, (v, lo, hi) in enumerate(zip(q, fp.q_min_rad, fp.q_max_rad, strict=True))
+                if not lo <= v <= hi
+            ]
+            if bad:
+                return Result(False, "forceps pose outside its limits: " + "; ".join(bad))
+            self.forceps_goal = fm.phi_from_q(q)
+            self._event("forceps", ", ".join(f"{math.degrees(v):.1f}" for v in q))
+            return OK
+
+    def set_jig(self, jig: str) -> Result:
+        with self.lock:
+            if not hasattr(self.io, "set_jig"):
+                return Result(False, "the force-sensor jigs exist only in simulation")
+            self.io.set_jig(jig)
+            self._event("jig", jig)
             return OK
 
     def set_hand_guide_force(self, force: F64) -> Result:
@@ -433,6 +471,7 @@ class RobotCore:
         self.q_cmd = self.q.copy()
         self.qd_cmd = np.zeros(6)
         self.forceps_hold = self.forceps_phi.copy()
+        self.forceps_goal = None
 
     def _update_measurements(self, f: SensorFrame) -> None:
         q_new = f.arm_encoder_rad.copy()
@@ -512,6 +551,11 @@ class RobotCore:
         teleop = self.mode == Mode.TELEOP and self.state == State.ENABLED
         x_m = f.master_encoder_m
         if self.instrument == Instrument.WRIST_FORCEPS:
+            if self.forceps_goal is not None and self.state == State.ENABLED:
+                step = self.s.forceps_rate_rad_s * self.dt_s
+                self.forceps_hold = self.forceps_hold + np.clip(
+                    self.forceps_goal - self.forceps_hold, -step, step
+                )
             q_ref_f = fm.q_from_phi(self.forceps_hold)
             if teleop:  # the handle closes the jaws: opening from its maximum to closed
                 opening = self.p.forceps.q_max_rad[2] * (1.0 - x_m / self.p.grasper.master.x_m_max_m)
@@ -540,6 +584,16 @@ class RobotCore:
             self._fault([f"tracking_error: q{j} {off:.0f} deg from its setpoint"])
 
     # ------------------------------------------------------------------------------ snapshot
+    def _busy(self) -> bool:
+        if self.state != State.ENABLED:
+            return False
+        if self.mode == Mode.PIVOT:
+            return True
+        if self.mode == Mode.HOLD:
+            # the setpoint moves (within the joint speed limits) toward the hold goal until it is there
+            return bool(np.max(np.abs(self.q_cmd - self.q_hold)) > 1e-4 or np.max(np.abs(self.qd_cmd)) > 1e-3)
+        return False
+
     def take_events(self) -> list[tuple[str, str]]:
         """The events since the last call (kind, detail), for publishing."""
         with self.lock:
@@ -577,6 +631,7 @@ class RobotCore:
             rcm=None if self.rcm is None else self.rcm.copy(),
             register_allowed=self.register_allowed(),
             commanders=sorted(self.commanders),
+            busy=self._busy(),
             q=self.q.copy(),
             qd=self.qd.copy(),
             effort=effort,

@@ -13,7 +13,15 @@ from numpy.typing import NDArray
 from pneuma.robot.model.params import NOMINAL, RobotParams
 from pneuma.sim.plant import Plant, Truth
 from pneuma.sim.sensors import SensorFrame
-from pneuma.sim.world import AbdominalWall, Environment, GripperObject, Mismatch, OperatorHand
+from pneuma.sim.world import (
+    AbdominalWall,
+    Environment,
+    ForcepsJig,
+    GraspJig,
+    GripperObject,
+    Mismatch,
+    OperatorHand,
+)
 
 F64 = NDArray[np.float64]
 SAFE_VOLTS = np.full(11, NOMINAL.pneumatics.valve.centre_v)
@@ -63,6 +71,21 @@ class SimIO:
 
     def set_grip(self, closure: float) -> None:
         self.plant.set_hand_grip(closure)
+
+    def set_jig(self, jig: str) -> None:
+        """Place a force-sensor jig at the forceps as in seed 000 4.2: ``z`` (a plane the tip presses
+        on bending q1), ``y`` (bending q2), ``grasp`` (between the jaws) or ``none``."""
+        env = self.plant.env
+        normal = {"z": (0.0, 0.0, 1.0), "y": (0.0, 1.0, 0.0)}.get(jig)
+        self.plant.set_environment(
+            Environment(
+                forceps_jig=ForcepsJig(enabled=normal is not None, normal=normal or (0.0, 0.0, 1.0)),
+                grasp_jig=GraspJig(enabled=jig == "grasp"),
+                gripper_object=env.gripper_object,
+                abdominal_wall=env.abdominal_wall,
+                hand=env.hand,
+            )
+        )
 
     def set_trocar(self, rcm_m: F64 | None) -> None:
         env = self.plant.env

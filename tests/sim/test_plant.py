@@ -355,13 +355,15 @@ def test_set_environment_honours_the_wall_update_period() -> None:
 )
 def test_hand_guide_force_moves_the_tip_along_it(force: list[float]) -> None:
     """A hand pushing the tool tip of the vented (unactuated) arm moves the tip with the force:
-    compared with the same arm left alone, the tip's extra displacement has a positive component
-    along the force (J M^-1 J^T is positive definite), and mostly along it."""
+    compared with the same arm held by the same (damping) hand that does not push, the tip's extra
+    displacement has a positive component along the force (J M^-1 J^T is positive definite), and
+    mostly along it."""
     f = np.asarray(force)
     guided, alone = _exact_plant(), _exact_plant()
     for p in (guided, alone):
         p.set_vent(True)
     guided.set_hand_guide_force(f)
+    alone.set_hand_guide_force(1e-9 * f)  # holding, not pushing
     for _ in range(30):
         guided.step(centre())
         alone.step(centre())

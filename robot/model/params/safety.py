@@ -33,3 +33,7 @@ class SafetyParams:
     still_time_s: float = param(0.2, "... over this long")
     pivot_rate_rad_s: float = param(0.6, "yaw, pitch and roll setpoints move at most this fast")
     insertion_rate_m_s: float = param(0.05, "the depth setpoint moves at most this fast")
+    forceps_rate_rad_s: float = param(
+        1.0,
+        "forceps joint setpoints move at most this fast (seed 000 tracks 60 deg at 0.5 Hz: 3.3 rad/s peak)",
+    )

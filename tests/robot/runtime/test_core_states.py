@@ -248,7 +248,7 @@ def test_register_rcm_needs_enabled_hold_or_hand_guide_and_a_still_tool() -> Non
     assert s.rcm is None
 
     core.set_hand_guide_force(np.zeros(3))  # let go: the arm coasts and comes to rest
-    assert rig.until(lambda: core.register_allowed().ok, 3.0), core.register_allowed()
+    assert rig.until(lambda: core.register_allowed().ok, 6.0), core.register_allowed()
     r = core.register_rcm()
     assert r.ok, r.reason
     s = rig.snap()
