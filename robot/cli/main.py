@@ -17,6 +17,10 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "robot": ("pneuma.robot.cli.robot_cmd", "run the robot process (controllers, safety, Zenoh)"),
     "sim-device": ("pneuma.robot.cli.sim_device_cmd", "run the simulated plant as an IO board on Zenoh"),
     "bench": ("pneuma.robot.cli.bench_cmd", "run a benchmark (sim: the plant's speed and accuracy)"),
+    "server": ("pneuma.server.cli.server_cmd", "run the console: viser scene and HTTP API for every robot"),
+    "up": ("pneuma.server.cli.up_cmd", "start a simulated robot and the console, and print their URLs"),
+    "token": ("pneuma.server.cli.token_cmd", "make, list or revoke a console access token"),
+    "demo": ("pneuma.server.cli.demo_cmd", "run a scripted demo session (against a console, or its own)"),
 }
 
 

@@ -1,0 +1,229 @@
+"""A robot on Zenoh, seen from a commander: its latest messages, its info, its commands, a pivot stream.
+
+Everything the robot publishes is kept as raw payloads and parsed only when read, so a fast robot
+costs little. A pivot target set with :attr:`RobotLink.target` is sent on ``pivot/servo_jp`` by
+:meth:`RobotLink.stream_once`, which the owner calls at ``STREAM_HZ`` while the robot is in pivot mode
+(the robot's servo watchdog needs a live stream). The commander liveliness token tells the robot
+someone is there; it holds when the token goes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+import zenoh
+from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
+
+STREAM_HZ = 100.0
+"""Rate of the pivot stream: twice the robot's 50 ms servo watchdog, with margin for host stalls."""
+COMMAND_TIMEOUT_S = 3.0
+"""How long a command waits for the robot's answer."""
+OFFLINE_AFTER_S = 1.0
+"""A robot whose operating state is older than this is shown stale."""
+
+M = TypeVar("M", bound=P.Message)
+
+
+@dataclass(frozen=True)
+class CommandOutcome:
+    ok: bool
+    error: str | None
+    state: P.OperatingState | None
+
+
+class RobotLink:
+    """One robot: its latest messages, its info, its commands and the console's pivot stream."""
+
+    def __init__(self, session: zenoh.Session, robot_id: str, commander_name: str) -> None:
+        self.session = session
+        self.id = robot_id
+        self.commander_name = commander_name
+        self.online = True
+        self.info: P.RobotInfo | None = None
+        self._raw: dict[str, tuple[float, bytes]] = {}
+        self._parsed: dict[str, tuple[float, Any]] = {}
+        self._lock = threading.Lock()
+        self.events: deque[P.Event | P.CommandLog] = deque(maxlen=200)
+        self.listeners: list[Callable[[P.Event | P.CommandLog], None]] = []
+        self.target: list[float] | None = None
+        self._replied: tuple[float, P.OperatingState] | None = None
+        self._servo_seq = 0
+        self._servo_lock = threading.Lock()
+        self._servo_last: float | None = None
+        self.stream_max_gap_s = 0.0
+        """Longest silence of the pivot stream while it was on (the robot's watchdog is 50 ms)."""
+        self._commander: Any = None
+        self._prefix_len = len(P.key(robot_id)) + 1
+        self._sub = session.declare_subscriber(P.key(robot_id, "**"), self._on_sample)
+        self._servo_pub = session.declare_publisher(
+            P.key(robot_id, P.PIVOT_SERVO_JP),
+            encoding=zenoh.Encoding("application/json").with_schema(P.encoding_name("pivot.servo_jp")),
+            congestion_control=zenoh.CongestionControl.DROP,
+        )
+
+    # ------------------------------------------------------------------------------ inbound
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        suffix = str(sample.key_expr)[self._prefix_len :]
+        if suffix == P.PIVOT_SERVO_JP:
+            return
+        payload = sample.payload.to_bytes()
+        if suffix in (P.EVENTS, P.COMMAND_LOG):
+            model = P.Event if suffix == P.EVENTS else P.CommandLog
+            try:
+                msg = P.decode(model, payload)
+            except P.ProtocolError:
+                return
+            self.events.append(msg)
+            for cb in list(self.listeners):
+                with contextlib.suppress(Exception):
+                    cb(msg)
+            return
+        self._raw[suffix] = (time.monotonic(), payload)
+
+    def latest(self, suffix: str, model: type[M]) -> M | None:
+        """The newest message on ``suffix``, parsed once per arrival; None if none (or malformed)."""
+        raw = self._raw.get(suffix)
+        if raw is None:
+            return None
+        t, payload = raw
+        with self._lock:
+            cached = self._parsed.get(suffix)
+            if cached is not None and cached[0] == t:
+                return cached[1]
+            try:
+                msg = P.decode(model, payload)
+            except P.ProtocolError:
+                msg = None
+            self._parsed[suffix] = (t, msg)
+            return msg
+
+    def age_s(self, suffix: str = P.OPERATING_STATE) -> float | None:
+        raw = self._raw.get(suffix)
+        return None if raw is None else time.monotonic() - raw[0]
+
+    def state(self) -> P.OperatingState | None:
+        """The robot's newest operating state: published, or in the reply to a command if that
+        came later (the published one lags by up to a state period)."""
+        published = self.latest(P.OPERATING_STATE, P.OperatingState)
+        replied = self._replied
+        if replied is not None:
+            raw = self._raw.get(P.OPERATING_STATE)
+            if raw is None or raw[0] < replied[0]:
+                return replied[1]
+        return published
+
+    @property
+    def fresh(self) -> bool:
+        age = self.age_s()
+        return self.online and age is not None and age < OFFLINE_AFTER_S
+
+    def view(self, lease: P.LeaseInfo | None = None) -> P.RobotStateView:
+        """Everything a commander shows of the robot, from the latest messages."""
+        st = self.state()
+        arm = self.latest(P.ARM_MEASURED_JS, P.JointState)
+        forceps = self.latest(P.FORCEPS_MEASURED_JS, P.JointState)
+        tool = self.latest(P.TOOL_MEASURED_CP, P.CartesianPose)
+        rcm = self.latest(P.RCM_MEASURED_CP, P.RcmState)
+        pm = self.latest(P.PIVOT_MEASURED_JS, P.PivotState)
+        ps = self.latest(P.PIVOT_SETPOINT_JS, P.PivotState)
+        cf = self.latest(P.FORCEPS_MEASURED_CF, P.ForcepsWrench)
+        gt = self.latest(P.GRASP_MEASURED_CF, P.GraspTorque)
+        truth = self.latest(P.SIM_TRUTH, P.SimTruth)
+        registered = st is not None and st.rcm_registered
+        return P.RobotStateView(
+            id=self.id,
+            online=self.fresh,
+            age_s=self.age_s(),
+            operating_state=st,
+            arm_js=None if arm is None else arm.position,
+            forceps_js=None if forceps is None else forceps.position,
+            tool_position_m=None if tool is None else tool.position,
+            rcm_m=None if rcm is None else rcm.position,
+            pivot_measured=pm.position if pm is not None and registered else None,
+            pivot_setpoint=ps.position if ps is not None and registered else None,
+            rcm_error_m=pm.rcm_error_m if pm is not None and registered else None,
+            tip_force_n=None if cf is None else cf.force,
+            grasp_force_n=None if cf is None else cf.grasp_force,
+            grasp_torque_nm=None if gt is None else gt.estimated_nm,
+            displayed_torque_nm=None if gt is None else gt.displayed_nm,
+            true_tip_force_n=None if truth is None else truth.jig_force,
+            lease=lease or P.LeaseInfo(holder=None),
+            console_target=self.target,
+        )
+
+    # ----------------------------------------------------------------------------- outbound
+    def fetch_info(self, timeout_s: float = 2.0) -> P.RobotInfo | None:
+        for reply in self.session.get(P.key(self.id, P.INFO), timeout=timeout_s):
+            if reply.ok is not None:
+                try:
+                    self.info = P.decode(P.RobotInfo, reply.ok.payload.to_bytes())
+                except P.ProtocolError:
+                    continue
+        return self.info
+
+    def command(self, verb: str, body: dict[str, Any] | None, who: str) -> CommandOutcome:
+        """Send ``cmd/<verb>`` and wait for the robot's answer (its Reply, ok or refused)."""
+        payload = json.dumps(body or {})
+        replies = self.session.get(
+            P.key(self.id, P.CMD, verb),
+            payload=payload,
+            attachment=who.encode("utf-8"),
+            timeout=COMMAND_TIMEOUT_S,
+        )
+        for reply in replies:
+            sample = reply.ok if reply.ok is not None else reply.err
+            if sample is None:
+                continue
+            try:
+                r = P.decode(P.Reply, sample.payload.to_bytes())
+            except P.ProtocolError:
+                text = sample.payload.to_bytes().decode("utf-8", "replace")
+                return CommandOutcome(False, f"the robot could not be reached: {text}", None)
+            if r.state is not None:
+                self._replied = (time.monotonic(), r.state)
+            return CommandOutcome(r.ok, r.error, r.state)
+        return CommandOutcome(False, f"robot {self.id} did not answer within {COMMAND_TIMEOUT_S:g} s", None)
+
+    def stream_once(self) -> None:
+        """Send the pivot target once, if there is one and the robot is pivoting."""
+        target = self.target
+        if target is None:
+            return
+        st = self.state()
+        if st is None or st.state != P.State.ENABLED or st.mode != P.Mode.PIVOT:
+            self.target = None  # the robot left pivot mode: a new target must be set deliberately
+            self._servo_last = None
+            return
+        with self._servo_lock:  # the streamer and a new target may both send: one seq order
+            msg = P.ServoPivot(seq=self._servo_seq, position=target)
+            self._servo_seq += 1
+            self._servo_pub.put(msg.to_json())
+            now = time.monotonic()
+            if self._servo_last is not None:
+                self.stream_max_gap_s = max(self.stream_max_gap_s, now - self._servo_last)
+            self._servo_last = now
+
+    def set_commander(self, present: bool) -> None:
+        """Declare (or withdraw) the console's presence as this robot's commander."""
+        with self._lock:
+            if present and self._commander is None:
+                self._commander = self.session.liveliness().declare_token(
+                    P.key(self.id, P.COMMANDERS, self.commander_name)
+                )
+            elif not present and self._commander is not None:
+                with contextlib.suppress(zenoh.ZError):
+                    self._commander.undeclare()
+                self._commander = None
+
+    def close(self) -> None:
+        self.set_commander(False)
+        for obj in (self._sub, self._servo_pub):
+            with contextlib.suppress(zenoh.ZError):
+                obj.undeclare()

@@ -1,0 +1,1 @@
+"""The console's commands: pneuma server, pneuma up, pneuma token."""

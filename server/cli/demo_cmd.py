@@ -1,0 +1,134 @@
+"""``pneuma demo``: run a scripted session against a console, or against a robot and console of its own."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+SESSIONS_DIR = Path(__file__).resolve().parent.parent / "demos" / "sessions"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("name", nargs="?", help="a shipped session (see --list) or a session file (.toml)")
+    p.add_argument("--list", action="store_true", help="list the shipped sessions")
+    p.add_argument("--url", help="a running console (everyone watching it sees the session)")
+    p.add_argument("--token", help="an operator token for --url")
+    p.add_argument("--robot", default="arm1", help="the robot's id (default arm1)")
+    p.add_argument("--port", type=int, default=8000, help="HTTP port of its own console, without --url")
+    p.add_argument(
+        "--zenoh",
+        metavar="ENDPOINT",
+        help="the robot's Zenoh endpoint, for record steps and --record (default: its own robot's)",
+    )
+    p.add_argument("--record", type=Path, metavar="FILE.mcap", help="record the whole session")
+    p.add_argument(
+        "--keep", action="store_true", help="without --url: keep the robot and console running after"
+    )
+
+
+def shipped() -> dict[str, Path]:
+    return {f.stem: f for f in sorted(SESSIONS_DIR.glob("*.toml"))}
+
+
+def resolve(name: str) -> Path:
+    from pneuma.robot.errors import ParameterError
+
+    if name.endswith(".toml"):
+        return Path(name)
+    found = shipped().get(name)
+    if found is None:
+        raise ParameterError(f"no session {name!r}; shipped: {', '.join(shipped())} (or give a .toml file)")
+    return found
+
+
+class _Recording:
+    """A record step's recorder: the robot's Zenoh stream into an MCAP file."""
+
+    def __init__(self, endpoint: str, robot_id: str, path: Path) -> None:
+        self.endpoint, self.robot_id, self.path = endpoint, robot_id, path
+        self._rec: object | None = None
+        self._session: object | None = None
+
+    def start(self) -> str:
+        import zenoh
+        from pneuma.robot.node.config import client_config
+        from pneuma.robot.recording.writer import Recorder
+
+        self._session = zenoh.open(client_config(self.endpoint))
+        rec = Recorder(self.path)
+        rec.start(self._session, self.robot_id)
+        self._rec = rec
+        return f"recording to {self.path}"
+
+    def stop(self) -> str:
+        if self._rec is None:
+            return "not recording"
+        summary = self._rec.stop()  # type: ignore[attr-defined]
+        self._rec = None
+        self._session.close()  # type: ignore[union-attr]
+        return str(summary)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pneuma.robot.client import connect
+    from pneuma.robot.errors import ParameterError
+    from pneuma.server.demos.runner import Runner, SessionFailedError
+    from pneuma.server.demos.steps import load_session
+
+    if args.list:
+        for name, path in shipped().items():
+            print(f"{name}\t{load_session(path).summary}")
+        return 0
+    if not args.name:
+        raise ParameterError("name a session (pneuma demo --list shows them)")
+    session = load_session(resolve(args.name))
+    stack = None
+    if args.url:
+        if not args.token:
+            raise ParameterError("--url needs --token (an operator token: pneuma token --role operator)")
+        url, token = args.url, args.token
+        endpoint = args.zenoh or "tcp/127.0.0.1:7447"
+    else:
+        from pneuma.robot.node.config import DEFAULT_ENDPOINT
+        from pneuma.server.cli.up_cmd import start_stack
+        from pneuma.server.service import check_port_free
+
+        check_port_free("127.0.0.1", args.port)
+        endpoint = args.zenoh or DEFAULT_ENDPOINT
+        stack = start_stack(
+            args.port, robot_id=args.robot, zenoh_listen=endpoint, instrument=session.instrument
+        )
+        url, token = stack.base, stack.operator_token
+        print(f"operator: {stack.operator_url}", flush=True)
+        print(f"monitor: {stack.monitor_url}", flush=True)
+    recording = _Recording(endpoint, args.robot, args.record or Path(f"{session.name}.mcap"))
+    try:
+        robot = connect(url, token, args.robot)
+        print(f"session {session.name}: {session.summary}", flush=True)
+        if args.record:
+            print(recording.start(), flush=True)
+        try:
+            results = Runner(robot, session, out=lambda s: print(s, flush=True), recording=recording).run()
+        except SessionFailedError as exc:
+            print(f"session {session.name} FAILED: {exc}", file=sys.stderr, flush=True)
+            return 1
+        finally:
+            if args.record:
+                print(recording.stop(), flush=True)
+        total = sum(r.seconds for r in results)
+        print(f"session {session.name}: {len(results)} steps ok in {total:.1f} s", flush=True)
+        if stack is not None and args.keep:
+            print("the robot and console keep running; Ctrl-C stops them", file=sys.stderr, flush=True)
+            import signal
+            import threading
+
+            stop = threading.Event()
+            signal.signal(signal.SIGINT, lambda *_: stop.set())
+            signal.signal(signal.SIGTERM, lambda *_: stop.set())
+            while not stop.wait(0.2):
+                stack.check()
+        return 0
+    finally:
+        if stack is not None:
+            stack.stop()

@@ -1,0 +1,286 @@
+"""The console's rules, between its front ends (HTTP API, viser panel) and the bridge.
+
+Every command goes through :meth:`Console.command`: role, then lease, then the robot; each is audited.
+Errors are :class:`ConsoleError` with the HTTP status they map to (403 role, 404 robot, 409 lease or
+robot refusal, 422 bad input), so the API and the panel report the same reasons.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import zenoh
+from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
+from pneuma.robot.model import pivot as pv
+from pneuma.robot.model.params import NOMINAL, PivotParams
+from pneuma.server.access.audit import AuditLog
+from pneuma.server.access.lease import LeaseTable, Via
+from pneuma.server.access.tokens import Identity, TokenStore
+from pneuma.server.bridge import Bridge, RobotLink
+
+WITHDRAWN_M = 0.010
+"""Pivot setpoints may put the tip up to 10 mm outside the RCM (withdrawn from the trocar); between
+there and the minimum depth only the insertion moves."""
+LEASE_FREE_VERBS = frozenset({"estop"})
+"""Any operator may stop any robot, lease or not."""
+
+
+class ConsoleError(Exception):
+    status = 400
+
+    def __init__(self, detail: str) -> None:
+        super().__init__(detail)
+        self.detail = detail
+
+
+class ForbiddenError(ConsoleError):
+    status = 403
+
+
+class NotFoundError(ConsoleError):
+    status = 404
+
+
+class ConflictError(ConsoleError):
+    status = 409
+
+
+class InvalidError(ConsoleError):
+    status = 422
+
+
+def pivot_params(info: P.RobotInfo | None) -> PivotParams:
+    """The robot's pivot limits as model parameters (the nominal ones until it has said)."""
+    if info is None:
+        return NOMINAL.pivot
+    lim = info.pivot_limits
+    return dataclasses.replace(
+        NOMINAL.pivot,
+        yaw_range_rad=tuple(lim.yaw_rad),
+        pitch_range_rad=tuple(lim.pitch_rad),
+        depth_range_m=tuple(lim.depth_m),
+        roll_range_rad=tuple(lim.roll_rad),
+        cone_half_angle_rad=lim.cone_half_angle_rad,
+    )
+
+
+class Console:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        tokens: TokenStore,
+        audit: AuditLog,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.bridge = Bridge(session)
+        self.tokens = tokens
+        self.audit = audit
+        self.leases = LeaseTable(clock)
+        self.leases.on_change = self._lease_changed
+        self.lease_listeners: list[Callable[[str, str | None, str | None], None]] = []
+        self.public_url = ""
+        """The console's address as users reach it, for the links it hands out."""
+        self._stop = threading.Event()
+        self._ticker = threading.Thread(target=self._tick_loop, name="pneuma-leases", daemon=True)
+        self._ticker.start()
+
+    def start(self) -> None:
+        self.bridge.start()
+
+    # ------------------------------------------------------------------------------- robots
+    def link(self, robot_id: str) -> RobotLink:
+        link = self.bridge.get(robot_id)
+        if link is None:
+            known = ", ".join(sorted(self.bridge.links)) or "none yet"
+            raise NotFoundError(f"no robot {robot_id!r}; robots: {known}")
+        return link
+
+    def lease_info(self, robot_id: str) -> P.LeaseInfo:
+        lease = self.leases.holder(robot_id)
+        if lease is None:
+            return P.LeaseInfo(holder=None)
+        now = self.leases.clock()
+        expires = None
+        if lease.via == "api":
+            expires = max(0.0, self.leases.api_ttl_s - (now - lease.last_active))
+        return P.LeaseInfo(
+            holder=lease.holder, via=lease.via, since_s=now - lease.since, expires_in_s=expires
+        )
+
+    def summaries(self) -> list[P.RobotSummary]:
+        out = []
+        for robot_id in sorted(self.bridge.links):
+            link = self.bridge.links[robot_id]
+            st = link.state()
+            out.append(
+                P.RobotSummary(
+                    id=robot_id,
+                    online=link.fresh,
+                    io=None if link.info is None else link.info.io,
+                    instrument=None if link.info is None else link.info.instrument,
+                    state=None if st is None else st.state,
+                    mode=None if st is None else st.mode,
+                    lease=self.lease_info(robot_id),
+                    operator_url=f"{self.public_url}/robots/{robot_id}/operator",
+                    monitor_url=f"{self.public_url}/robots/{robot_id}/monitor",
+                )
+            )
+        return out
+
+    def state_view(self, robot_id: str) -> P.RobotStateView:
+        return self.link(robot_id).view(self.lease_info(robot_id))
+
+    # ------------------------------------------------------------------------------- leases
+    def take_lease(self, who: Identity, robot_id: str, via: Via, takeover: bool = False) -> P.LeaseInfo:
+        self.link(robot_id)
+        self._require_operator(who, robot_id, "lease", via)
+        out = self.leases.acquire(robot_id, who.name, via, takeover)
+        what = "lease takeover" if takeover else "lease"
+        detail = out.reason or (f"taken from {out.previous}" if out.previous else "")
+        self.audit.append(who.name, robot_id, what, out.ok, detail, via=via)
+        if not out.ok:
+            raise ConflictError(out.reason)
+        return self.lease_info(robot_id)
+
+    def release_lease(self, who: Identity, robot_id: str, via: Via) -> P.LeaseInfo:
+        self.link(robot_id)
+        self._require_operator(who, robot_id, "release", via)
+        out = self.leases.release(robot_id, who.name)
+        self.audit.append(who.name, robot_id, "release", out.ok, out.reason, via=via)
+        if not out.ok:
+            raise ConflictError(out.reason)
+        return self.lease_info(robot_id)
+
+    def _lease_changed(self, robot_id: str, old: str | None, new: str | None) -> None:
+        link = self.bridge.get(robot_id)
+        if link is not None:
+            link.set_commander(new is not None)
+            if new is None or new != old:
+                link.target = None
+        for cb in list(self.lease_listeners):
+            cb(robot_id, old, new)
+
+    def _tick_loop(self) -> None:
+        while not self._stop.wait(0.5):
+            self.leases.tick()
+
+    # ------------------------------------------------------------------------------ commands
+    def _require_operator(self, who: Identity, robot_id: str, what: str, via: str = "") -> None:
+        if not who.can_command:
+            self.audit.append(who.name, robot_id, what, False, "monitor role may not command", via=via)
+            raise ForbiddenError(f"{who.name} is a monitor: monitors may watch but not command")
+
+    def command(
+        self, who: Identity, robot_id: str, verb: str, body: dict[str, Any] | None, via: Via
+    ) -> P.CommandResult:
+        """Role, lease, then the robot; audited. Raises ConsoleError when refused."""
+        link = self.link(robot_id)
+        self._require_operator(who, robot_id, verb, via)
+        if verb not in P.COMMANDS:
+            raise NotFoundError(f"unknown command {verb!r}; commands: {', '.join(P.COMMANDS)}")
+        if verb not in LEASE_FREE_VERBS:
+            lease = self.leases.check(robot_id, who.name)
+            if not lease.ok:
+                self.audit.append(who.name, robot_id, verb, False, lease.reason, payload=body, via=via)
+                raise ConflictError(lease.reason)
+        if not link.fresh:
+            why = f"robot {robot_id} is offline (not heard for {link.age_s() or 0:.1f} s)"
+            self.audit.append(who.name, robot_id, verb, False, why, payload=body, via=via)
+            raise ConflictError(why)
+        out = link.command(verb, body, f"console:{who.name}")
+        self.audit.append(who.name, robot_id, verb, out.ok, out.error or "", payload=body, via=via)
+        if verb in ("mode", "disable", "pause", "estop") and out.ok:
+            link.target = None
+        if not out.ok:
+            raise ConflictError(out.error or "refused")
+        return P.CommandResult(ok=True, command=verb, state=out.state)
+
+    def set_pivot(
+        self, who: Identity, robot_id: str, setpoint: P.PivotSetpoint, via: Via
+    ) -> P.RobotStateView:
+        """Stream a pivot target to the robot: checked against its limits and its state first."""
+        link = self.link(robot_id)
+        self._require_operator(who, robot_id, "pivot", via)
+        body = setpoint.model_dump()
+        lease = self.leases.check(robot_id, who.name)
+        if not lease.ok:
+            self.audit.append(who.name, robot_id, "pivot", False, lease.reason, payload=body, via=via)
+            raise ConflictError(lease.reason)
+        limits = pivot_params(link.info)
+        bad = [
+            v
+            for v in pv.pivot_limit_violations(pv.PivotPose(*setpoint.as_list()), limits)
+            if not v.startswith("depth")
+        ]
+        # below the minimum depth the robot moves only the insertion (from the RCM in, or out to it)
+        lo, hi = -WITHDRAWN_M, limits.depth_range_m[1]
+        if not lo <= setpoint.depth_m <= hi:
+            bad.append(f"depth {setpoint.depth_m * 1e3:.1f} mm outside [{lo * 1e3:.0f}, {hi * 1e3:.0f}] mm")
+        if bad:
+            why = "pivot setpoint outside the limits: " + "; ".join(bad)
+            self.audit.append(who.name, robot_id, "pivot", False, why, payload=body, via=via)
+            raise InvalidError(why)
+        st = link.state()
+        if st is None or not link.fresh or st.state != P.State.ENABLED or st.mode != P.Mode.PIVOT:
+            where = "offline" if st is None or not link.fresh else f"{st.state.value} in {st.mode.value}"
+            why = f"pivot setpoints need ENABLED in pivot mode; the robot is {where}"
+            self.audit.append(who.name, robot_id, "pivot", False, why, payload=body, via=via)
+            raise ConflictError(why)
+        target = setpoint.as_list()
+        if link.target is None or not np.allclose(link.target, target):
+            self.audit.append(who.name, robot_id, "pivot", True, payload=body, via=via)
+        link.target = target
+        link.stream_once()
+        return self.state_view(robot_id)
+
+    def nudge_pivot(self, who: Identity, robot_id: str, delta: list[float], via: Via) -> P.RobotStateView:
+        """Move the pivot target by ``delta`` from where it is (or from the measured pivot)."""
+        link = self.link(robot_id)
+        self._require_operator(who, robot_id, "pivot", via)  # role and lease before the robot's pose
+        lease = self.leases.check(robot_id, who.name)
+        if not lease.ok:
+            self.audit.append(who.name, robot_id, "pivot", False, lease.reason, payload=delta, via=via)
+            raise ConflictError(lease.reason)
+        base = link.target
+        if base is None:
+            pm = link.latest(P.PIVOT_MEASURED_JS, P.PivotState)
+            if pm is None:
+                raise ConflictError("no pivot pose yet: register the RCM and enter pivot mode")
+            base = pm.position
+        new = [b + d for b, d in zip(base, delta, strict=True)]
+        limits = pivot_params(link.info)
+        new = clamp_pivot(new, limits)
+        return self.set_pivot(who, robot_id, _setpoint(new), via)
+
+    def close(self) -> None:
+        self._stop.set()
+        self.bridge.close()
+
+
+def _setpoint(v: list[float]) -> P.PivotSetpoint:
+    return P.PivotSetpoint(yaw_rad=v[0], pitch_rad=v[1], depth_m=v[2], roll_rad=v[3])
+
+
+def clamp_pivot(v: list[float], limits: PivotParams) -> list[float]:
+    """Into the box, then into the cone (scaling yaw and pitch together)."""
+    out = list(v)
+    for i, (lo, hi) in (
+        (0, limits.yaw_range_rad),
+        (1, limits.pitch_range_rad),
+        (2, (-WITHDRAWN_M, limits.depth_range_m[1])),
+        (3, limits.roll_range_rad),
+    ):
+        out[i] = min(max(out[i], lo), hi)
+    cone = limits.cone_half_angle_rad * 0.999
+    for _ in range(30):
+        if math.acos(max(-1.0, min(1.0, math.cos(out[0]) * math.cos(out[1])))) <= cone:
+            break
+        out[0] *= 0.97
+        out[1] *= 0.97
+    return out

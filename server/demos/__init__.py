@@ -1,0 +1,1 @@
+"""Scripted demo sessions: declarative TOML files run through the Python client."""

@@ -1,0 +1,359 @@
+"""The operator's controls, one set per browser page (viser's per-client GUI and scene).
+
+Every control goes through :class:`~pneuma.server.console.Console`, as the HTTP API does: the same
+role and lease checks, the same audit, and a refusal comes back as a notification with its reason.
+Controls reflect the robot: ``Register RCM`` is enabled only when the robot allows it (with its reason
+shown when not), the haptic gain slider ends at the stability limit the robot reports.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import viser
+from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
+from pneuma.robot.model import pivot as pv
+from pneuma.server.access.tokens import Identity
+from pneuma.server.bridge import RobotLink
+from pneuma.server.console import Console, ConsoleError, clamp_pivot, pivot_params
+
+HAND_GUIDE_STIFFNESS_N_PER_M = 200.0
+"""Dragging the hand-guide handle 5 cm from the tool pulls it with 10 N (a firm hand)."""
+HAND_GUIDE_MAX_N = 20.0
+HAND_GUIDE_PERIOD_S = 0.05
+"""Hand-guiding force updates while dragging: 20 per second."""
+MODES = tuple(m.value for m in P.Mode)
+
+
+def pivot_from_point(p_base_rcm: np.ndarray, p_base_tip: np.ndarray, roll_rad: float) -> list[float]:
+    """The pivot (yaw, pitch, depth, roll) that puts the tip at a point: the shaft direction
+    u = Rz(yaw) Rx(pitch) e_y = (-sin yaw cos pitch, cos yaw cos pitch, sin pitch) of seed 002 eq. (14)."""
+    d = np.asarray(p_base_tip, dtype=float) - np.asarray(p_base_rcm, dtype=float)
+    depth = float(np.linalg.norm(d))
+    if depth < 1e-9:
+        return [0.0, 0.0, 0.0, roll_rad]
+    u = d / depth
+    return [math.atan2(-u[0], u[1]), math.asin(max(-1.0, min(1.0, u[2]))), depth, roll_rad]
+
+
+class OperatorPanel:
+    def __init__(self, console: Console, link: RobotLink, client: viser.ClientHandle, who: Identity) -> None:
+        self.console = console
+        self.link = link
+        self.client = client
+        self.who = who
+        self._syncing = False
+        self._last_hand_s = 0.0
+        self._closed = False
+        info = link.info
+        assert info is not None
+        lim = pivot_params(info)
+        self.limits = lim
+        g = client.gui
+        with g.add_folder("Control", order=10):
+            self.lease_md = g.add_markdown("")
+            self.take = g.add_button("Take control", icon=viser.Icon.HAND_STOP)
+            self.release = g.add_button("Release control", visible=False)
+            self.enable = g.add_button("Enable", color="green")
+            self.disable = g.add_button("Disable")
+            self.estop = g.add_button("E-STOP", color="red", hint="Esc: stop and vent, whatever the lease")
+            self.mode = g.add_dropdown("Mode", MODES, initial_value=P.Mode.HOLD.value)
+            self.home = g.add_button("Home", hint="move, in hold mode, to the nominal pivot pose")
+            self.register = g.add_button("Register RCM", disabled=True)
+            self.register_md = g.add_markdown("")
+        with g.add_folder("Pivot", order=20):
+            d = math.degrees
+            self.yaw = g.add_slider("Yaw (deg)", d(lim.yaw_range_rad[0]), d(lim.yaw_range_rad[1]), 0.1, 0.0)
+            self.pitch = g.add_slider(
+                "Pitch (deg)", d(lim.pitch_range_rad[0]), d(lim.pitch_range_rad[1]), 0.1, 0.0
+            )
+            self.depth = g.add_slider(
+                "Depth (mm)",
+                1e3 * lim.depth_range_m[0],
+                1e3 * lim.depth_range_m[1],
+                0.5,
+                1e3 * min(max(0.10, lim.depth_range_m[0]), lim.depth_range_m[1]),
+            )
+            self.roll = g.add_slider(
+                "Roll (deg)", d(lim.roll_range_rad[0]), d(lim.roll_range_rad[1]), 0.5, 0.0
+            )
+            self.pivot_md = g.add_markdown("Arrow keys nudge yaw and pitch, PgUp/PgDn depth (Shift: x5).")
+        with g.add_folder("Haptics and grip", order=30):
+            self.gain = g.add_slider("Haptic gain", 0.0, max(0.1, info.haptic_gain_max), 0.1, 0.0)
+            self.gain_exact = g.add_number("Haptic gain (exact)", 0.0, min=0.0, step=0.1)
+            self.gain_md = g.add_markdown(f"stability limit {info.haptic_gain_max:.2f} (seed 001 section 6)")
+            self.grip = g.add_slider("Grip closure", 0.0, 1.0, 0.01, 0.0)
+        sc = client.scene
+        self.target = sc.add_transform_controls(
+            "/pneuma/pivot_target", scale=0.06, disable_rotations=True, visible=False, depth_test=False
+        )
+        self.hand = sc.add_transform_controls(
+            "/pneuma/hand_guide", scale=0.08, disable_rotations=True, visible=False, depth_test=False
+        )
+        self._dragging_target = False
+        self._dragging_hand = False
+        self._wire()
+
+    # ------------------------------------------------------------------------------- wiring
+    def _do(self, what: str, fn: Callable[[], Any]) -> bool:
+        """Run one console action; a refusal becomes a notification on this page."""
+        try:
+            fn()
+            return True
+        except ConsoleError as exc:
+            self.client.add_notification(
+                title=f"{what}: refused", body=exc.detail, color="red", auto_close_seconds=8.0
+            )
+            return False
+
+    def _cmd(self, verb: str, body: dict[str, Any] | None = None) -> bool:
+        return self._do(verb, lambda: self.console.command(self.who, self.link.id, verb, body, "browser"))
+
+    def _on_click(self, button: viser.GuiButtonHandle, verb: str) -> None:
+        def clicked(_: Any) -> None:
+            self._cmd(verb)
+
+        button.on_click(clicked)
+
+    def _wire(self) -> None:
+        rid = self.link.id
+        self.take.on_click(lambda _: self._take())
+
+        @self.release.on_click
+        def _(_: Any) -> None:
+            self._do("release", lambda: self.console.release_lease(self.who, rid, "browser"))
+
+        for button, verb in (
+            (self.enable, "enable"),
+            (self.disable, "disable"),
+            (self.estop, "estop"),
+            (self.home, "home"),
+            (self.register, "register_rcm"),
+        ):
+            self._on_click(button, verb)
+
+        @self.mode.on_update
+        def _(_: Any) -> None:
+            if self._syncing:
+                return
+            st = self.link.state()
+            if st is not None and st.mode.value == self.mode.value:
+                return
+            if not self._cmd("mode", {"mode": self.mode.value}):
+                self._sync_mode()
+
+        for s in (self.yaw, self.pitch, self.depth, self.roll):
+            s.on_update(lambda _: None if self._syncing else self._send_sliders())
+
+        @self.gain.on_update
+        def _(_: Any) -> None:
+            if not self._syncing:
+                self._set_gain(float(self.gain.value))
+
+        @self.gain_exact.on_update
+        def _(_: Any) -> None:
+            if not self._syncing:
+                self._set_gain(float(self.gain_exact.value))
+
+        @self.grip.on_update
+        def _(_: Any) -> None:
+            if not self._syncing:
+                self._cmd("grip", {"closure": float(self.grip.value)})
+
+        self.target.on_drag_start(lambda _: setattr(self, "_dragging_target", True))
+        self.target.on_update(lambda _: self._target_moved())
+
+        @self.target.on_drag_end
+        def _(_: Any) -> None:
+            self._dragging_target = False
+            self._target_moved()
+
+        self.hand.on_drag_start(lambda _: setattr(self, "_dragging_hand", True))
+        self.hand.on_update(lambda _: self._hand_moved(final=False))
+
+        @self.hand.on_drag_end
+        def _(_: Any) -> None:
+            self._dragging_hand = False
+            self._hand_moved(final=True)
+
+    def _take(self) -> None:
+        lease = self.console.leases.holder(self.link.id)
+        takeover = lease is not None and lease.holder != self.who.name
+        _ = self._do(
+            "take control", lambda: self.console.take_lease(self.who, self.link.id, "browser", takeover)
+        )
+
+    def _set_gain(self, beta: float) -> None:
+        if not self._cmd("haptic_gain", {"beta": beta}):
+            self._sync_gain(force=True)
+
+    def _send_sliders(self) -> None:
+        r = math.radians
+        v = [r(self.yaw.value), r(self.pitch.value), self.depth.value / 1e3, r(self.roll.value)]
+        self._send_pivot(clamp_pivot(v, self.limits))
+
+    def _send_pivot(self, v: list[float]) -> None:
+        sp = P.PivotSetpoint(yaw_rad=v[0], pitch_rad=v[1], depth_m=v[2], roll_rad=v[3])
+        self._do("pivot", lambda: self.console.set_pivot(self.who, self.link.id, sp, "browser"))
+
+    def _target_moved(self) -> None:
+        st = self.link.state()
+        rcm = self.link.latest(P.RCM_MEASURED_CP, P.RcmState)
+        if st is None or rcm is None or rcm.position is None:
+            return
+        roll = math.radians(self.roll.value)
+        v = clamp_pivot(
+            pivot_from_point(np.array(rcm.position), np.array(self.target.position), roll), self.limits
+        )
+        self._send_pivot(v)
+        if not self._dragging_target:  # snap the handle onto the cone it was held to
+            tip, _ = pv.tip_pose(np.array(rcm.position), pv.PivotPose.from_array(v))
+            self.target.position = tuple(tip)
+
+    def _hand_moved(self, final: bool) -> None:
+        tool = self.link.latest(P.TOOL_MEASURED_CP, P.CartesianPose)
+        if tool is None:
+            return
+        if final:
+            self._cmd("hand_guide_force", {"force": [0.0, 0.0, 0.0]})
+            self.hand.position = tuple(tool.position)
+            return
+        now = time.monotonic()
+        if now - self._last_hand_s < HAND_GUIDE_PERIOD_S:
+            return
+        self._last_hand_s = now
+        f = HAND_GUIDE_STIFFNESS_N_PER_M * (np.array(self.hand.position) - np.array(tool.position))
+        n = float(np.linalg.norm(f))
+        if n > HAND_GUIDE_MAX_N:
+            f *= HAND_GUIDE_MAX_N / n
+        self._cmd("hand_guide_force", {"force": [float(x) for x in f]})
+
+    # ------------------------------------------------------------------------------ refresh
+    def refresh(self) -> None:
+        """Bring the controls in line with the robot and the lease (called a few times a second)."""
+        if self._closed:
+            return
+        st = self.link.state()
+        lease = self.console.lease_info(self.link.id)
+        mine = lease.holder == self.who.name
+        if lease.holder is None:
+            text = "No one holds control. **Take control** to command."
+        elif mine:
+            text = f"**You** ({self.who.name}) hold control."
+        else:
+            text = f"**{lease.holder}** holds control (via {lease.via}). Take control to take it over."
+        if self.lease_md.content != text:
+            self.lease_md.content = text
+        self.take.visible = not mine
+        self.take.label = "Take control" if lease.holder is None else "Take over control"
+        self.release.visible = mine
+        if st is None:
+            return
+        for b in (self.enable, self.disable, self.mode, self.home):
+            b.disabled = not mine
+        self.register.disabled = not (mine and st.register_rcm_allowed)
+        why = "" if st.register_rcm_allowed else st.register_rcm_reason
+        if not mine:
+            why = "take control to register the RCM" + (f" ({why})" if why else "")
+        reason = f"*{why}*" if why else "ready: the tool tip becomes the RCM"
+        if self.register_md.content != reason:
+            self.register_md.content = reason
+        self._sync_mode()
+        self._sync_gain()
+        pivoting = st.state == P.State.ENABLED and st.mode == P.Mode.PIVOT and mine
+        for s in (self.yaw, self.pitch, self.depth, self.roll):
+            s.disabled = not pivoting
+        self.gain.disabled = self.gain_exact.disabled = self.grip.disabled = not mine
+        rcm = self.link.latest(P.RCM_MEASURED_CP, P.RcmState)
+        self.target.visible = pivoting and rcm is not None and rcm.position is not None
+        if self.target.visible and not self._dragging_target:
+            self._sync_pivot(rcm)
+        hand = mine and st.io == "sim" and st.state == P.State.ENABLED and st.mode == P.Mode.HAND_GUIDE
+        self.hand.visible = hand
+        if hand and not self._dragging_hand:
+            tool = self.link.latest(P.TOOL_MEASURED_CP, P.CartesianPose)
+            if tool is not None:
+                self.hand.position = tuple(tool.position)
+
+    def _sync_mode(self) -> None:
+        st = self.link.state()
+        if st is not None and self.mode.value != st.mode.value:
+            self._syncing = True
+            try:
+                self.mode.value = st.mode.value  # type: ignore[misc]  # viser's props shadow the setter
+            finally:
+                self._syncing = False
+
+    def _sync_gain(self, force: bool = False) -> None:
+        st = self.link.state()
+        if st is None:
+            return
+        self._syncing = True
+        try:
+            top = max(0.1, st.haptic_gain_max)
+            if abs(self.gain.max - top) > 1e-9:
+                self.gain.max = top
+            if force or abs(self.gain.value - st.haptic_gain) > 0.05:
+                self.gain.value = min(st.haptic_gain, top)  # type: ignore[misc]
+            if force or abs(self.gain_exact.value - st.haptic_gain) > 0.05:
+                self.gain_exact.value = st.haptic_gain  # type: ignore[misc]
+            text = f"stability limit {st.haptic_gain_max:.2f} (seed 001 section 6)"
+            if self.gain_md.content != text:
+                self.gain_md.content = text
+        finally:
+            self._syncing = False
+
+    def _sync_pivot(self, rcm: P.RcmState | None) -> None:
+        v = self.link.target
+        if v is None:
+            ps = self.link.latest(P.PIVOT_SETPOINT_JS, P.PivotState)
+            v = None if ps is None else ps.position
+        if v is None or rcm is None or rcm.position is None:
+            return
+        self._syncing = True
+        try:
+            for s, x in (
+                (self.yaw, math.degrees(v[0])),
+                (self.pitch, math.degrees(v[1])),
+                (self.depth, 1e3 * v[2]),
+                (self.roll, math.degrees(v[3])),
+            ):
+                if abs(s.value - x) > 0.05:
+                    s.value = round(x, 2)  # type: ignore[misc]
+            tip, _ = pv.tip_pose(np.array(rcm.position), pv.PivotPose.from_array(v))
+            self.target.position = tuple(tip)
+        finally:
+            self._syncing = False
+
+    def close(self) -> None:
+        self._closed = True
+
+
+class RefreshLoop:
+    """Refreshes a viewer's panels a few times a second, off viser's threads."""
+
+    def __init__(self, panels: Callable[[], list[OperatorPanel]], hz: float = 5.0) -> None:
+        self._panels = panels
+        self._period = 1.0 / hz
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="pneuma-panels", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def _run(self) -> None:
+        while not self._stop.wait(self._period):
+            for p in self._panels():
+                try:
+                    p.refresh()
+                except Exception as exc:  # a closing page must not stop the others
+                    if not p._closed:
+                        print(f"pneuma server: panel refresh: {exc!r}", flush=True)

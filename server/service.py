@@ -1,0 +1,150 @@
+"""``pneuma server`` assembled: Zenoh session, bridge, console rules, one viewer per robot, the HTTP app."""
+
+from __future__ import annotations
+
+import contextlib
+import socket
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import uvicorn
+import zenoh
+from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
+from pneuma.robot.errors import ParameterError
+from pneuma.robot.node.config import DEFAULT_ENDPOINT
+from pneuma.server.access.audit import AuditLog
+from pneuma.server.access.tokens import TokenStore
+from pneuma.server.app import create_app
+from pneuma.server.bridge import RobotLink
+from pneuma.server.console import Console
+from pneuma.server.home import audit_path, pneuma_home, tokens_path
+from pneuma.server.viewer import NotifyColor, Viewer
+
+NOTIFY_KINDS: dict[str, NotifyColor] = {
+    "setpoint_refused": "red",
+    "setpoint_limited": "yellow",
+    "servo_timeout": "yellow",
+    "commanders_lost": "yellow",
+    "fault": "red",
+    "estop": "red",
+    "tracking_fault": "red",
+}
+"""Robot events shown to every page of that robot, with their colour."""
+NOTIFY_MIN_INTERVAL_S = 2.0
+
+
+def zenoh_config(connect: list[str], config_file: Path | None) -> zenoh.Config:
+    if config_file is not None:
+        if not config_file.is_file():
+            raise ParameterError(f"--zenoh-config {config_file}: no such file")
+        return zenoh.Config.from_file(str(config_file))
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("connect/endpoints", "[" + ", ".join(f'"{e}"' for e in connect) + "]")
+    conf.insert_json5("listen/endpoints", "[]")
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    return conf
+
+
+def check_port_free(host: str, port: int) -> None:
+    """A busy port is an error naming it, never a silent move to another."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError as exc:
+            raise ParameterError(
+                f"port {port} on {host} is not free ({exc.strerror}); choose another with --port"
+            ) from None
+
+
+@dataclass
+class Service:
+    session: zenoh.Session
+    console: Console
+    viewers: dict[str, Viewer] = field(default_factory=dict)
+    _last_note: dict[tuple[str, str], float] = field(default_factory=dict)
+
+    def on_robot(self, link: RobotLink) -> None:
+        if link.info is None:
+            print(
+                f"pneuma server: robot {link.id} did not answer its info query; no scene for it", flush=True
+            )
+            return
+        viewer = Viewer(self.console, link)
+        self.viewers[link.id] = viewer
+        link.listeners.append(lambda msg: self._robot_event(link.id, msg))
+        print(
+            f"pneuma server: robot {link.id} ({link.info.io}, {link.info.instrument.value}) bridged",
+            flush=True,
+        )
+
+    def _robot_event(self, robot_id: str, msg: P.Event | P.CommandLog) -> None:
+        if not isinstance(msg, P.Event) or msg.kind not in NOTIFY_KINDS:
+            return
+        now = time.monotonic()
+        if now - self._last_note.get((robot_id, msg.kind), -1e9) < NOTIFY_MIN_INTERVAL_S:
+            return
+        self._last_note[(robot_id, msg.kind)] = now
+        viewer = self.viewers.get(robot_id)
+        if viewer is not None:
+            viewer.notify_all(f"{robot_id}: {msg.kind}", msg.detail or msg.kind, NOTIFY_KINDS[msg.kind])
+
+    def on_lease(self, robot_id: str, old: str | None, new: str | None) -> None:
+        viewer = self.viewers.get(robot_id)
+        if viewer is None:
+            return
+        if new is None:
+            viewer.notify_all("Control released", f"{old} no longer holds control of {robot_id}")
+        elif old is None:
+            viewer.notify_all("Control taken", f"{new} holds control of {robot_id}", "blue")
+        else:
+            viewer.notify_all("Control taken over", f"{new} took control of {robot_id} from {old}", "orange")
+
+    def close(self) -> None:
+        for v in self.viewers.values():
+            with contextlib.suppress(Exception):
+                v.close()
+        self.console.close()
+        with contextlib.suppress(zenoh.ZError):
+            self.session.close()
+
+
+def build(
+    connect: list[str] | None = None, config_file: Path | None = None, home: Path | None = None
+) -> Service:
+    home = home or pneuma_home()
+    try:
+        session = zenoh.open(zenoh_config(connect or [DEFAULT_ENDPOINT], config_file))
+    except zenoh.ZError as exc:
+        raise ParameterError(f"cannot open the Zenoh session: {exc}") from None
+    console = Console(session, TokenStore(tokens_path(home)), AuditLog(audit_path(home)))
+    service = Service(session, console)
+    console.lease_listeners.append(service.on_lease)
+    console.bridge.on_robot.append(service.on_robot)
+    console.start()
+    return service
+
+
+def serve(service: Service, host: str, port: int, ready: threading.Event | None = None) -> None:
+    """Run the HTTP server until interrupted; prints one ``ready`` line when it listens."""
+    check_port_free(host, port)
+    app = create_app(service.console, service.viewers)
+    config = uvicorn.Config(app, host=host, port=port, log_level="warning", ws="websockets", lifespan="off")
+    server = uvicorn.Server(config)
+
+    def announce() -> None:
+        while not server.started and not server.should_exit:
+            time.sleep(0.02)
+        if server.started:
+            print(f"pneuma server: ready on http://{host}:{port}", flush=True)
+            if ready is not None:
+                ready.set()
+
+    threading.Thread(target=announce, daemon=True).start()
+    try:
+        server.run()
+    finally:
+        service.close()

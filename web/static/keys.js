@@ -1,0 +1,46 @@
+// Keyboard shortcuts on the operator view: Esc is the e-stop (any operator, lease or not); the arrow
+// keys nudge the pivot target's yaw and pitch by 1 deg, PageUp/PageDown its depth by 2 mm, Shift x5.
+"use strict";
+(function () {
+  const boot = window.PNEUMA || {};
+  if (boot.view !== "operator" || !boot.token) return;
+  const api = "/api/robots/" + encodeURIComponent(boot.robot);
+  const headers = { Authorization: "Bearer " + boot.token, "Content-Type": "application/json" };
+  const DEG = Math.PI / 180;
+
+  function typing(ev) {
+    const t = ev.target;
+    return t && (t.tagName === "INPUT" || t.tagName === "TEXTAREA" || t.isContentEditable);
+  }
+
+  function post(path, body) {
+    return fetch(api + path, { method: "POST", headers, body: body ? JSON.stringify(body) : "{}" });
+  }
+
+  window.addEventListener(
+    "keydown",
+    (ev) => {
+      if (ev.key === "Escape") {
+        post("/estop");
+        ev.preventDefault();
+        return;
+      }
+      if (typing(ev)) return;
+      const k = ev.shiftKey ? 5 : 1;
+      const nudge = {
+        ArrowLeft: { d_yaw_rad: k * DEG },
+        ArrowRight: { d_yaw_rad: -k * DEG },
+        ArrowUp: { d_pitch_rad: k * DEG },
+        ArrowDown: { d_pitch_rad: -k * DEG },
+        PageUp: { d_depth_m: k * 0.002 },
+        PageDown: { d_depth_m: -k * 0.002 },
+      }[ev.key];
+      if (nudge) {
+        post("/pivot/nudge", nudge);
+        ev.preventDefault();
+        ev.stopPropagation();
+      }
+    },
+    true,
+  );
+})();
