@@ -7,12 +7,18 @@ import json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("target", choices=["sim"], help="what to measure: sim = the plant simulator")
+    p.add_argument(
+        "target",
+        choices=["sim", "console"],
+        help="what to measure: sim = the plant simulator; console = pneuma up's start, API, scene, monitors",
+    )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--repeats", type=int, default=5, help="timed repeats (median reported)")
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.target == "console":
+        return _console(args)
     from pneuma.sim import bench
 
     if args.repeats < 1:
@@ -29,5 +35,27 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"bias_kpa  {result.bias_kpa:8.5f} kPa settled, against a 1 us reference "
         f"(fill transient {result.fill_transient_kpa:.3f} kPa)"
+    )
+    return 0
+
+
+def _console(args: argparse.Namespace) -> int:
+    from pneuma.server import bench
+
+    out = (lambda s: None) if args.json else print
+    r = bench.run(repeats=args.repeats if args.repeats != 5 else 3, out=out)
+    if args.json:
+        print(json.dumps(r.as_dict(), indent=2))
+        return 0
+    samples = ", ".join(f"{x:.1f}" for x in r.ready_samples)
+    print(f"ready_s          {r.ready_s:8.1f} s from pneuma up to its URLs (median of {samples})")
+    print(f"api_state_ms     {r.api_state_ms:8.2f} ms GET state (p99 {r.api_state_p99_ms:.1f} ms)")
+    print(f"api_command_ms   {r.api_command_ms:8.2f} ms a command through the API to the robot and back")
+    with_m = f"{r.scene_hz_with_monitors:.1f} with {r.monitors} monitors"
+    print(f"scene_hz         {r.scene_hz:8.1f} frames/s ({with_m})")
+    ratio = r.robot_p99_lateness_with_monitors_ms / max(r.robot_p99_lateness_ms, 1e-9)
+    print(
+        f"robot_p99_ms     {r.robot_p99_lateness_ms:8.2f} ms loop lateness "
+        f"({r.robot_p99_lateness_with_monitors_ms:.2f} with {r.monitors} monitors: x{ratio:.2f})"
     )
     return 0

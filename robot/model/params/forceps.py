@@ -40,5 +40,8 @@ class ForcepsParams:
     Dg_nm: float = param(5.0e-3, f"{SEED_FORCEPS} Table 1: D_gL = D_gR = 5.0 mN m")
     mu_1: float = param(0.25, f"{SEED_FORCEPS} Table 1: mu = 0.25 (capstan factor of eq. (4))")
     singular_tolerance_m: float = param(
-        1e-4, f"{SEED_FORCEPS} eq. (8): a lever arm below 0.1 mm (under 1 % of l2) is singular"
+        3e-3,
+        f"{SEED_FORCEPS} eq. (8): a lever arm below 3 mm is treated as singular: the observer's torques "
+        "carry a few mN m of friction-model residual, which a shorter lever turns into newtons (fx "
+        "along a nearly straight shaft); fy and fz keep levers above 9 mm over the whole q1, q2 range",
     )

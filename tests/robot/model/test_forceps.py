@@ -103,9 +103,9 @@ def test_tip_jacobian_is_finite_difference_of_tip_position(q):
 @given(q=motion_angles, k=st.integers(0, 2), F=st.floats(-10.0, 10.0, **finite))
 def test_tip_force_recovers_a_single_axis_force(q, k, F):
     """With the torques a force F e_k produces, tau = J_a^T F e_k, the estimate of component k is F,
-    wherever that component's lever |a_k| is large (here at least 1 mm, ten times the tolerance)."""
+    wherever that component's lever |a_k| is above the singular tolerance."""
     J = forceps.tip_jacobian(q)
-    assume(np.linalg.norm(J[k]) > 1e-3)
+    assume(np.linalg.norm(J[k]) > 1.1 * FP.singular_tolerance_m)
     e_k = np.zeros(3)
     e_k[k] = 1.0
     tau = J.T @ (F * e_k)

@@ -1,0 +1,164 @@
+"""``pneuma bench console``: the console's speed on this machine, measured on a real stack.
+
+Starts ``pneuma up`` as a user would (its own PNEUMA_HOME and ports) and reports medians:
+- ``ready_s``: from starting ``pneuma up`` to its two URLs printed (the issue's bar: 10 s);
+- ``api_state_ms`` and ``api_command_ms``: GET state and a command (enable) through the HTTP API;
+- ``scene_hz``: frames the scene sends per second (the bar: 30 Hz);
+- ``monitor_slowdown``: the robot's p99 loop lateness and the scene rate with ``monitors`` stream
+  clients reading state at 20 Hz, as ratios to none (a slow monitor must not slow the robot).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.request
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass
+class ConsoleBench:
+    ready_s: float
+    api_state_ms: float
+    api_state_p99_ms: float
+    api_command_ms: float
+    scene_hz: float
+    scene_hz_with_monitors: float
+    robot_p99_lateness_ms: float
+    robot_p99_lateness_with_monitors_ms: float
+    monitors: int
+    ready_samples: list[float] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+class _Up:
+    def __init__(self, home: str) -> None:
+        self.port, self.zport = _free_port(), _free_port()
+        env = dict(os.environ, PNEUMA_HOME=home, PYTHONUNBUFFERED="1")
+        argv = [sys.executable, "-m", "pneuma.robot.cli.main", "up", "--port", str(self.port)]
+        argv += ["--zenoh-listen", f"tcp/127.0.0.1:{self.zport}"]
+        self.t0 = time.monotonic()
+        self.proc = subprocess.Popen(
+            argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env
+        )
+        self.urls: dict[str, str] = {}
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            role, _, url = line.strip().partition(": ")
+            self.urls[role] = url
+            if "operator" in self.urls and "monitor" in self.urls:
+                break
+        self.ready_s = time.monotonic() - self.t0
+        if len(self.urls) < 2:
+            raise RuntimeError(f"pneuma up exited ({self.proc.wait()}) without printing its URLs")
+        self.token = self.urls["operator"].split("token=", 1)[1]
+        self.base = f"http://127.0.0.1:{self.port}"
+
+    def call(self, method: str, path: str) -> Any:
+        req = urllib.request.Request(
+            self.base + path, method=method, data=b"{}" if method != "GET" else None,
+            headers={"Authorization": f"Bearer {self.token}", "Content-Type": "application/json"},
+        )  # fmt: skip
+        with urllib.request.urlopen(req, timeout=10) as r:
+            return json.loads(r.read())
+
+    def stop(self) -> None:
+        self.proc.send_signal(signal.SIGINT)
+        try:
+            self.proc.wait(20)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+
+
+def _scene_hz(up: _Up, seconds: float) -> tuple[float, float]:
+    """Scene frames per second, and the robot's p99 loop lateness (ms) over the window."""
+    a = up.call("GET", "/api/stats")["arm1"]
+    t0 = time.monotonic()
+    time.sleep(seconds)
+    b = up.call("GET", "/api/stats")["arm1"]
+    hz = (b["scene_frames"] - a["scene_frames"]) / (time.monotonic() - t0)
+    timing = b.get("robot_timing") or {}
+    return hz, 1e3 * float(timing.get("p99_lateness_s", float("nan")))
+
+
+def _monitors(up: _Up, n: int, stop: threading.Event) -> list[threading.Thread]:
+    from websockets.sync.client import connect
+
+    def reader() -> None:
+        url = f"ws://127.0.0.1:{up.port}/api/robots/arm1/stream?hz=20&token={up.token}"
+        with connect(url) as ws:
+            while not stop.is_set():
+                ws.recv(timeout=5)
+
+    threads = [threading.Thread(target=reader, daemon=True) for _ in range(n)]
+    for t in threads:
+        t.start()
+    return threads
+
+
+def run(repeats: int = 3, window_s: float = 5.0, monitors: int = 8, out: Any = print) -> ConsoleBench:
+    ready = []
+    with tempfile.TemporaryDirectory(prefix="pneuma-bench-") as home:
+        for i in range(max(1, repeats) - 1):  # the cold starts (the last start stays up for the rest)
+            up = _Up(home)
+            ready.append(up.ready_s)
+            out(f"  start {i + 1}: ready in {up.ready_s:.1f} s")
+            up.stop()
+        up = _Up(home)
+        ready.append(up.ready_s)
+        out(f"  start {len(ready)}: ready in {up.ready_s:.1f} s")
+        try:
+            up.call("POST", "/api/robots/arm1/lease")
+            state_ms = []
+            for _ in range(200):
+                t = time.perf_counter()
+                up.call("GET", "/api/robots/arm1/state")
+                state_ms.append(1e3 * (time.perf_counter() - t))
+            cmd_ms = []
+            for _ in range(20):
+                t = time.perf_counter()
+                up.call("POST", "/api/robots/arm1/enable")
+                cmd_ms.append(1e3 * (time.perf_counter() - t))
+            out("  API timed; measuring the scene alone ...")
+            hz0, late0 = _scene_hz(up, window_s)
+            stop = threading.Event()
+            threads = _monitors(up, monitors, stop)
+            out(f"  ... and with {monitors} monitors streaming state")
+            time.sleep(1.0)
+            hz1, late1 = _scene_hz(up, window_s)
+            stop.set()
+            for th in threads:
+                th.join(timeout=6)
+            up.call("POST", "/api/robots/arm1/disable")
+        finally:
+            up.stop()
+    state_sorted = sorted(state_ms)
+    return ConsoleBench(
+        ready_s=statistics.median(ready),
+        api_state_ms=statistics.median(state_ms),
+        api_state_p99_ms=state_sorted[int(0.99 * (len(state_sorted) - 1))],
+        api_command_ms=statistics.median(cmd_ms),
+        scene_hz=hz0,
+        scene_hz_with_monitors=hz1,
+        robot_p99_lateness_ms=late0,
+        robot_p99_lateness_with_monitors_ms=late1,
+        monitors=monitors,
+        ready_samples=ready,
+    )
