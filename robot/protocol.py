@@ -476,6 +476,15 @@ class CommandResult(Message):
     state: OperatingState | None = None
 
 
+class RecordingStatus(Message):
+    """``/api/robots/{id}/recording``: whether the console records the robot, and where."""
+
+    recording: bool
+    path: str | None = None
+    messages: int | None = None
+    seconds: Finite | None = None
+
+
 class ApiError(Message):
     detail: str
 

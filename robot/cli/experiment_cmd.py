@@ -19,6 +19,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--json", metavar="PATH", type=Path, help="write the result as JSON")
     p.add_argument("--plot", metavar="PATH.png", type=Path, help="write a plot of the run")
+    p.add_argument(
+        "--report",
+        metavar="DIR",
+        type=Path,
+        help="write DIR/<experiment>.html: the metrics beside the paper's, and the plot",
+    )
 
 
 def _fmt(v: Any) -> str:
@@ -65,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"unknown experiment {args.name!r}; experiments: " + ", ".join(EXPERIMENTS))
     exp = EXPERIMENTS[args.name]
     params = exp.resolve(parse_sets(args.set))
+    if args.report is not None and not args.report.is_dir():
+        raise ParameterError(f"--report {args.report}: no such directory")
     outcome = exp.run(params, _Bar(exp.name))
     print(f"\n{exp.name} ({exp.seed_ref}): {exp.summary}")
     print("params: " + ", ".join(f"{k}={v:g}" for k, v in params.items()))
@@ -81,4 +89,10 @@ def run(args: argparse.Namespace) -> int:
 
         plot_outcome(exp, outcome, args.plot)
         print(f"wrote {args.plot}")
+    if args.report:
+        from pneuma.robot.recording.report import experiment_report
+
+        page = args.report / f"{exp.name}.html"
+        page.write_text(experiment_report(exp, params, outcome), encoding="utf-8")
+        print(f"wrote {page}")
     return 0

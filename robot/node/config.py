@@ -10,6 +10,11 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 """Where the robot listens by default: loopback only (Zenoh's own default is every interface)."""
 
 
+TX_QUEUE_BATCHES = 16
+"""Measured: at 10 keys x 1 kHz on a loaded 2-core host, 2 batches lost 56-2352 messages in 6 of 9
+runs, 16 lost none in 8 of 8."""
+
+
 def robot_config(config_file: Path | None = None, listen: str | None = None) -> zenoh.Config:
     """A peer that listens on ``listen`` (default loopback 7447) with multicast scouting off, or the
     given Zenoh config file (routers, other machines, TLS) with ``listen`` added if given."""
@@ -22,6 +27,9 @@ def robot_config(config_file: Path | None = None, listen: str | None = None) -> 
     conf.insert_json5("mode", '"peer"')
     conf.insert_json5("listen/endpoints", f'["{listen or DEFAULT_ENDPOINT}"]')
     conf.insert_json5("scouting/multicast/enabled", "false")
+    # 16 batches of transmit queue (Zenoh's default is 2): a robot process starved of CPU for tens of
+    # ms (a shared host) otherwise drops whole bursts of its 1 kHz stream before they leave it
+    conf.insert_json5("transport/link/tx/queue/size/data", str(TX_QUEUE_BATCHES))
     return conf
 
 
