@@ -176,6 +176,34 @@ def create_app(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
     def nudge(robot_id: str, body: P.PivotNudge, ident: Who) -> P.RobotStateView:
         return console.nudge_pivot(ident, robot_id, body.as_list(), "api")
 
+    @app.get("/api/robots/{robot_id}/recording", response_model=P.RecordingStatus)
+    def recording(robot_id: str, _: Who) -> P.RecordingStatus:
+        return console.recording_status(robot_id)
+
+    @app.post("/api/robots/{robot_id}/recording", response_model=P.RecordingStatus)
+    def start_recording(robot_id: str, ident: Who) -> P.RecordingStatus:
+        return console.start_recording(ident, robot_id, "api")
+
+    @app.delete("/api/robots/{robot_id}/recording", response_model=P.RecordingStatus)
+    def stop_recording(robot_id: str, ident: Who) -> P.RecordingStatus:
+        return console.stop_recording(ident, robot_id, "api")
+
+    @app.get("/api/stats")
+    def stats(_: Who) -> dict[str, Any]:
+        """How the console keeps up: scene frames, pages, the pivot stream, the robot's loop timing."""
+        out: dict[str, Any] = {}
+        for rid, link in console.bridge.links.items():
+            viewer = viewers.get(rid)
+            timing = link.latest(P.TIMING, P.Timing)
+            out[rid] = {
+                "scene_frames": None if viewer is None else viewer.scene.frames_sent,
+                "plot_frames": None if viewer is None else viewer.scene.plot_frames_sent,
+                "pages": None if viewer is None else len(viewer.pages),
+                "stream_max_gap_s": link.stream_max_gap_s,
+                "robot_timing": None if timing is None else timing.model_dump(),
+            }
+        return out
+
     @app.get("/api/audit")
     def audit(_: Who, n: int = 50) -> list[dict[str, Any]]:
         return console.audit.tail(max(1, min(n, 1000)))

@@ -12,6 +12,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -77,6 +78,7 @@ class Console:
         tokens: TokenStore,
         audit: AuditLog,
         clock: Callable[[], float] = time.monotonic,
+        recordings_dir: Path = Path("."),
     ) -> None:
         self.bridge = Bridge(session)
         self.tokens = tokens
@@ -84,6 +86,12 @@ class Console:
         self.leases = LeaseTable(clock)
         self.leases.on_change = self._lease_changed
         self.lease_listeners: list[Callable[[str, str | None, str | None], None]] = []
+        self.recordings: dict[str, Any] = {}
+        self.recording_paths: dict[str, Path] = {}
+        self.recording_since: dict[str, float] = {}
+        self.last_recording: dict[str, str] = {}
+        self.recordings_dir = recordings_dir
+        self._rec_lock = threading.Lock()
         self.public_url = ""
         """The console's address as users reach it, for the links it hands out."""
         self._stop = threading.Event()
@@ -258,8 +266,67 @@ class Console:
         new = clamp_pivot(new, limits)
         return self.set_pivot(who, robot_id, _setpoint(new), via)
 
+    # ---------------------------------------------------------------------------- recording
+    def recording_status(self, robot_id: str) -> P.RecordingStatus:
+        self.link(robot_id)
+        rec = self.recordings.get(robot_id)
+        if rec is None or not rec.running:
+            return P.RecordingStatus(recording=False, path=self.last_recording.get(robot_id))
+        counts = rec.counts()
+        return P.RecordingStatus(
+            recording=True,
+            path=str(self.recording_paths[robot_id]),
+            messages=sum(counts.values()),
+            seconds=self.leases.clock() - self.recording_since[robot_id],
+        )
+
+    def start_recording(self, who: Identity, robot_id: str, via: Via) -> P.RecordingStatus:
+        """Record everything the robot publishes (and every command, with its sender) to an MCAP
+        file under PNEUMA_HOME/recordings. Needs the operator role, not the lease: it moves nothing."""
+        from pneuma.robot.recording.writer import Recorder, RecordingError
+
+        self.link(robot_id)
+        self._require_operator(who, robot_id, "record", via)
+        with self._rec_lock:
+            rec = self.recordings.get(robot_id)
+            if rec is not None and rec.running:
+                raise ConflictError(
+                    f"{robot_id} is already being recorded to {self.recording_paths[robot_id]}"
+                )
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            path = self.recordings_dir / f"{robot_id}-{stamp}.mcap"
+            try:
+                rec = Recorder().start(self.bridge.session, robot_id, path)
+            except (RecordingError, OSError) as exc:
+                self.audit.append(who.name, robot_id, "record", False, str(exc), via=via)
+                raise ConflictError(f"cannot record {robot_id}: {exc}") from None
+            self.recordings[robot_id] = rec
+            self.recording_paths[robot_id] = path
+            self.recording_since[robot_id] = self.leases.clock()
+        self.audit.append(who.name, robot_id, "record", True, str(path), via=via)
+        return self.recording_status(robot_id)
+
+    def stop_recording(self, who: Identity, robot_id: str, via: Via) -> P.RecordingStatus:
+        self.link(robot_id)
+        self._require_operator(who, robot_id, "record stop", via)
+        with self._rec_lock:
+            rec = self.recordings.pop(robot_id, None)
+            if rec is None or not rec.running:
+                raise ConflictError(f"{robot_id} is not being recorded")
+            summary = rec.stop()
+            path = str(self.recording_paths.pop(robot_id))
+            self.last_recording[robot_id] = path
+        detail = f"{path}: {summary.format().splitlines()[0] if summary.format() else ''}"
+        self.audit.append(who.name, robot_id, "record stop", True, detail, via=via)
+        return P.RecordingStatus(
+            recording=False, path=path, messages=summary.messages, seconds=summary.duration_s
+        )
+
     def close(self) -> None:
         self._stop.set()
+        for rec in list(self.recordings.values()):
+            if rec.running:
+                rec.stop()
         self.bridge.close()
 
 

@@ -88,6 +88,9 @@ class OperatorPanel:
             self.gain_exact = g.add_number("Haptic gain (exact)", 0.0, min=0.0, step=0.1)
             self.gain_md = g.add_markdown(f"stability limit {info.haptic_gain_max:.2f} (seed 001 section 6)")
             self.grip = g.add_slider("Grip closure", 0.0, 1.0, 0.01, 0.0)
+        with g.add_folder("Recording", order=40):
+            self.rec_button = g.add_button("Start recording", icon=viser.Icon.PLAYER_RECORD)
+            self.rec_md = g.add_markdown("Records everything the robot publishes and every command (MCAP).")
         sc = client.scene
         self.target = sc.add_transform_controls(
             "/pneuma/pivot_target", scale=0.06, disable_rotations=True, visible=False, depth_test=False
@@ -123,6 +126,7 @@ class OperatorPanel:
     def _wire(self) -> None:
         rid = self.link.id
         self.take.on_click(lambda _: self._take())
+        self.rec_button.on_click(lambda _: self._toggle_recording())
 
         @self.release.on_click
         def _(_: Any) -> None:
@@ -180,6 +184,17 @@ class OperatorPanel:
         def _(_: Any) -> None:
             self._dragging_hand = False
             self._hand_moved(final=True)
+
+    def _toggle_recording(self) -> None:
+        rid = self.link.id
+        if self.console.recording_status(rid).recording:
+            if self._do("stop recording", lambda: self.console.stop_recording(self.who, rid, "browser")):
+                st = self.console.recording_status(rid)
+                self.client.add_notification(
+                    title="Recording saved", body=str(st.path), color="green", auto_close_seconds=10.0
+                )
+        else:
+            self._do("start recording", lambda: self.console.start_recording(self.who, rid, "browser"))
 
     def _take(self) -> None:
         lease = self.console.leases.holder(self.link.id)
@@ -252,6 +267,16 @@ class OperatorPanel:
         self.take.visible = not mine
         self.take.label = "Take control" if lease.holder is None else "Take over control"
         self.release.visible = mine
+        rec = self.console.recording_status(self.link.id)
+        self.rec_button.label = "Stop recording" if rec.recording else "Start recording"
+        if rec.recording:
+            rtext = f"recording **{rec.seconds or 0:.0f} s**, {rec.messages or 0} messages to `{rec.path}`"
+        elif rec.path:
+            rtext = f"last recording: `{rec.path}`"
+        else:
+            rtext = "Records everything the robot publishes and every command (MCAP)."
+        if self.rec_md.content != rtext:
+            self.rec_md.content = rtext
         if st is None:
             return
         for b in (self.enable, self.disable, self.mode, self.home):
@@ -337,7 +362,7 @@ class OperatorPanel:
 class RefreshLoop:
     """Refreshes a viewer's panels a few times a second, off viser's threads."""
 
-    def __init__(self, panels: Callable[[], list[OperatorPanel]], hz: float = 5.0) -> None:
+    def __init__(self, panels: Callable[[], list[OperatorPanel | ReplayPanel]], hz: float = 5.0) -> None:
         self._panels = panels
         self._period = 1.0 / hz
         self._stop = threading.Event()
@@ -357,3 +382,80 @@ class RefreshLoop:
                 except Exception as exc:  # a closing page must not stop the others
                     if not p._closed:
                         print(f"pneuma server: panel refresh: {exc!r}", flush=True)
+
+
+class ReplayPanel:
+    """Play, pause, speed and seek for a robot that is a replay (``pneuma replay``): no robot moves,
+    so any operator may use it."""
+
+    def __init__(self, link: RobotLink, client: viser.ClientHandle) -> None:
+        self.link = link
+        self.client = client
+        self._closed = False
+        self._syncing = False
+        st = self._status()
+        duration = st.duration_s if st is not None else 1.0
+        g = client.gui
+        with g.add_folder("Replay", order=10):
+            self.md = g.add_markdown("")
+            self.play = g.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+            self.speed = g.add_slider("Speed", 0.1, 4.0, 0.1, st.speed if st is not None else 1.0)
+            self.seek = g.add_slider("Time (s)", 0.0, max(duration, 0.1), 0.05, 0.0)
+        self.play.on_click(lambda _: self._toggle())
+
+        @self.speed.on_update
+        def _(_: Any) -> None:
+            if not self._syncing:
+                self._control(P.ReplayControl(action="status", speed=float(self.speed.value)))
+
+        @self.seek.on_update
+        def _(_: Any) -> None:
+            if not self._syncing:
+                self._control(P.ReplayControl(action="seek", t_s=float(self.seek.value)))
+
+    def _status(self) -> P.ReplayStatus | None:
+        return self.link.latest(P.REPLAY_STATUS, P.ReplayStatus)
+
+    def _control(self, cmd: P.ReplayControl) -> None:
+        replies = self.link.session.get(
+            P.key(self.link.id, P.REPLAY_CONTROL), payload=cmd.to_json(), timeout=2.0
+        )
+        for reply in replies:
+            if reply.err is not None:
+                body = reply.err.payload.to_bytes().decode("utf-8", "replace")
+                self.client.add_notification(
+                    title="replay: refused", body=body, color="red", auto_close_seconds=6
+                )
+            return
+        self.client.add_notification(title="replay", body="the player did not answer", color="red")
+
+    def _toggle(self) -> None:
+        st = self._status()
+        paused = st is None or st.paused
+        self._control(P.ReplayControl(action="play" if paused else "pause"))
+
+    def refresh(self) -> None:
+        st = self._status()
+        if st is None or self._closed:
+            return
+        text = (
+            f"**{st.file}**  \n{st.t_s:.1f} / {st.duration_s:.1f} s at x{st.speed:g}"
+            + (" · paused" if st.paused else "")
+            + (" · at the end" if st.at_end else "")
+        )
+        if self.md.content != text:
+            self.md.content = text
+        self.play.label = "Play" if st.paused else "Pause"
+        self._syncing = True
+        try:
+            if abs(self.seek.max - st.duration_s) > 1e-6 and st.duration_s > 0:
+                self.seek.max = st.duration_s
+            if abs(self.seek.value - st.t_s) > 0.3:
+                self.seek.value = round(min(st.t_s, self.seek.max), 2)  # type: ignore[misc]
+            if abs(self.speed.value - st.speed) > 1e-6:
+                self.speed.value = st.speed  # type: ignore[misc]
+        finally:
+            self._syncing = False
+
+    def close(self) -> None:
+        self._closed = True

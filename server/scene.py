@@ -25,8 +25,8 @@ from pneuma.server.bridge import RobotLink
 from pneuma.server.console import pivot_params
 from viser.extras import ViserUrdf
 
-SCENE_HZ = 30.0
-"""Scene updates per second (the issue's floor)."""
+SCENE_HZ = 40.0
+"""Scene updates per second: above the 30 Hz floor with margin for the host's stalls."""
 PLOT_HZ = 10.0
 """Plot redraws per second: each sends the whole window, so they go slower than the scene."""
 PLOT_WINDOW_S = 10.0

@@ -19,7 +19,7 @@ from pneuma.server.access.tokens import TokenStore
 from pneuma.server.app import create_app
 from pneuma.server.bridge import RobotLink
 from pneuma.server.console import Console
-from pneuma.server.home import audit_path, pneuma_home, tokens_path
+from pneuma.server.home import audit_path, pneuma_home, recordings_dir, tokens_path
 from pneuma.server.viewer import NotifyColor, Viewer
 
 NOTIFY_KINDS: dict[str, NotifyColor] = {
@@ -120,7 +120,12 @@ def build(
         session = zenoh.open(zenoh_config(connect or [DEFAULT_ENDPOINT], config_file))
     except zenoh.ZError as exc:
         raise ParameterError(f"cannot open the Zenoh session: {exc}") from None
-    console = Console(session, TokenStore(tokens_path(home)), AuditLog(audit_path(home)))
+    console = Console(
+        session,
+        TokenStore(tokens_path(home)),
+        AuditLog(audit_path(home)),
+        recordings_dir=recordings_dir(home),
+    )
     service = Service(session, console)
     console.lease_listeners.append(service.on_lease)
     console.bridge.on_robot.append(service.on_robot)

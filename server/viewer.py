@@ -21,7 +21,7 @@ import viser
 from pneuma.server.access.tokens import Identity, Role
 from pneuma.server.bridge import RobotLink
 from pneuma.server.console import Console
-from pneuma.server.panel import OperatorPanel, RefreshLoop
+from pneuma.server.panel import OperatorPanel, RefreshLoop, ReplayPanel
 from pneuma.server.scene import RobotScene
 
 NotifyColor = Literal["red", "yellow", "orange", "blue", "green", "gray"]
@@ -52,7 +52,7 @@ class Viewer:
         self.scene = RobotScene(self.server, link)
         self._expected: dict[str, tuple[float, PageIdentity]] = {}
         self._lock = threading.Lock()
-        self.panels: dict[int, OperatorPanel] = {}
+        self.panels: dict[int, OperatorPanel | ReplayPanel] = {}
         self.pages: dict[int, PageIdentity] = {}
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
@@ -87,7 +87,10 @@ class Viewer:
             return  # not through the proxy: the shared scene only
         self.pages[client.client_id] = page
         self.console.leases.page_opened(self.link.id, page.who.name)
-        if page.view == Role.OPERATOR and page.who.can_command:
+        replay = self.link.info is not None and self.link.info.io == "replay"
+        if replay and page.who.can_command:
+            self.panels[client.client_id] = ReplayPanel(self.link, client)
+        elif page.view == Role.OPERATOR and page.who.can_command:
             self.panels[client.client_id] = OperatorPanel(self.console, self.link, client, page.who)
         else:
             client.gui.add_markdown("*Monitor view: watching only.*", order=5)

@@ -7,8 +7,12 @@ import signal
 import sys
 import threading
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pneuma.robot.errors import ParameterError
+
+if TYPE_CHECKING:
+    from pneuma.server.cli.up_cmd import Stack
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -21,6 +25,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--zenoh-config", type=Path, help="a Zenoh config file (routers, other machines, TLS)")
     p.add_argument("--loop", action="store_true", help="start again at the end (default: stop and hold)")
     p.add_argument("--paused", action="store_true", help="start paused (play with replay/control)")
+    p.add_argument(
+        "--console",
+        action="store_true",
+        help="also start a console on the replay and print its operator and monitor URLs",
+    )
+    p.add_argument("--port", type=int, default=8000, help="the console's HTTP port, with --console")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,11 +78,51 @@ def run(args: argparse.Namespace) -> int:
             f"control on {replay.id}/{REPLAY_CONTROL})",
             flush=True,
         )
-        while not stop.wait(0.2):
-            if replay.error is not None:
-                raise ParameterError(f"the replay of {args.file} failed: {replay.error}")
+        console = (
+            _start_console(args.port, args.listen or DEFAULT_ENDPOINT, replay.id) if args.console else None
+        )
+        try:
+            while not stop.wait(0.2):
+                if replay.error is not None:
+                    raise ParameterError(f"the replay of {args.file} failed: {replay.error}")
+                if console is not None:
+                    console.check()
+        finally:
+            if console is not None:
+                console.stop()
     finally:
         replay.close()
         session.close()
     print(f"pneuma replay {rid}: stopped", file=sys.stderr, flush=True)
     return 0
+
+
+def _start_console(port: int, endpoint: str, robot_id: str) -> Stack:
+    """A ``pneuma server`` on the replay, as ``pneuma up`` starts one on a robot."""
+    import time
+
+    from pneuma.server.access.tokens import TokenStore
+    from pneuma.server.cli.up_cmd import READY_TIMEOUT_S, Child, _wait_console
+    from pneuma.server.cli.up_cmd import Stack as ConsoleStack
+    from pneuma.server.home import tokens_path
+    from pneuma.server.service import check_port_free
+
+    check_port_free("127.0.0.1", port)
+    store = TokenStore(tokens_path())
+    operator, monitor = store.create("operator", "up-operator"), store.create("monitor", "up-monitor")
+    server = Child(
+        "server",
+        [sys.executable, "-m", "pneuma.robot.cli.main", "server", "--connect", endpoint, "--port", str(port)],
+    )
+    try:
+        deadline = time.monotonic() + READY_TIMEOUT_S
+        server.wait_ready(deadline)
+        base = f"http://127.0.0.1:{port}"
+        _wait_console(base, operator, robot_id, deadline, [server])
+    except BaseException:
+        server.stop()
+        raise
+    stack = ConsoleStack([server], base, robot_id, operator, monitor, endpoint)
+    print(f"operator: {stack.operator_url}", flush=True)
+    print(f"monitor: {stack.monitor_url}", flush=True)
+    return stack

@@ -56,9 +56,7 @@ class _Recording:
         from pneuma.robot.recording.writer import Recorder
 
         self._session = zenoh.open(client_config(self.endpoint))
-        rec = Recorder(self.path)
-        rec.start(self._session, self.robot_id)
-        self._rec = rec
+        self._rec = Recorder().start(self._session, self.robot_id, self.path)
         return f"recording to {self.path}"
 
     def stop(self) -> str:
@@ -67,7 +65,18 @@ class _Recording:
         summary = self._rec.stop()  # type: ignore[attr-defined]
         self._rec = None
         self._session.close()  # type: ignore[union-attr]
-        return str(summary)
+        return str(summary.format())
+
+
+def _stop_on_sigterm() -> None:
+    """SIGTERM stops the session as Ctrl-C does, so that its own robot and console (children in
+    sessions of their own, which a signal to this process does not reach) are stopped with it."""
+    import signal
+
+    def interrupt(*_: object) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, interrupt)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -95,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
         from pneuma.server.service import check_port_free
 
         check_port_free("127.0.0.1", args.port)
+        _stop_on_sigterm()
         endpoint = args.zenoh or DEFAULT_ENDPOINT
         stack = start_stack(
             args.port, robot_id=args.robot, zenoh_listen=endpoint, instrument=session.instrument
