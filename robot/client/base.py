@@ -11,7 +11,7 @@ import math
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.robot.errors import PneumaError
@@ -118,7 +118,7 @@ class Robot(ABC):
         return self.wait_for(lambda v: _os(v).is_busy is False, timeout_s, "homing to finish")
 
     def set_mode(self, mode: P.Mode | str) -> P.OperatingState | None:
-        return self.command("mode", {"mode": P.Mode(mode).value})
+        return self.command("mode", {"mode": _enum(P.Mode, mode, "mode").value})
 
     def register_rcm(self, wait_still_s: float = 10.0) -> P.RobotStateView:
         """Register the tool tip as the RCM, retrying for up to ``wait_still_s`` while the robot says
@@ -183,7 +183,7 @@ class Robot(ABC):
             time.sleep(0.02)
 
     def wait_state(self, state: P.State | str, timeout_s: float = 5.0) -> P.RobotStateView:
-        target = P.State(state)
+        target = _enum(P.State, state, "state")
         return self.wait_for(lambda v: _os(v).state == target, timeout_s, f"state {target.value}")
 
     # --------------------------------------------------------------------------------- pivot
@@ -236,6 +236,18 @@ class Robot(ABC):
             )
 
         return self.wait_for(there, timeout_s, "the tool to reach the pivot pose")
+
+
+E = TypeVar("E", P.Mode, P.State)
+
+
+def _enum(kind: type[E], value: E | str, what: str) -> E:
+    """``kind(value)``, or a ClientError naming the valid values (not a bare ValueError)."""
+    try:
+        return kind(value)
+    except ValueError:
+        valid = ", ".join(x.value for x in kind)
+        raise ClientError(f"unknown {what} {value!r}; {what}s: {valid}") from None
 
 
 def _os(v: P.RobotStateView) -> P.OperatingState:

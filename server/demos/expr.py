@@ -84,10 +84,16 @@ def compile_expr(text: str) -> ast.Expression:
         )  # fmt: skip
         if isinstance(node, ast.BinOp) and type(node.op) not in _BIN:
             ok = False
+        if isinstance(node, ast.cmpop) and type(node) not in _CMP:
+            ok = False  # `is`, `in`: no meaning over readings
         if isinstance(node, ast.Call) and not (isinstance(node.func, ast.Name) and node.func.id in _FUNCS):
             ok = False
         if not ok:
             raise ParameterError(f"assert {text!r}: {type(node).__name__} is not allowed in an assertion")
+    called = {id(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name) and node.id in _FUNCS and id(node) not in called:
+            raise ParameterError(f"assert {text!r}: {node.id} is a function: call it, e.g. {node.id}(x)")
     return tree
 
 

@@ -32,6 +32,24 @@ class StepFailedError(PneumaError):
     pass
 
 
+class RobotClock:
+    """The robot's own time, from the stamps of its state: a scripted motion runs on it, not on the
+    wall clock. A simulated robot whose loop runs behind real time (a loaded host) keeps its plant in
+    its own time, where a sine scripted on the wall clock would be faster than the session asks."""
+
+    def __init__(self) -> None:
+        self._last = -math.inf
+
+    def now(self, v: P.RobotStateView) -> float:
+        """The robot's time when ``v`` was read: its last state's stamp plus that state's age (never
+        going back)."""
+        st = v.operating_state
+        if st is None or v.age_s is None:
+            raise StepFailedError("no state from the robot")
+        self._last = max(self._last, st.stamp + v.age_s)
+        return self._last
+
+
 class SessionFailedError(PneumaError):
     def __init__(self, message: str, results: list[StepResult]) -> None:
         super().__init__(message)
@@ -236,13 +254,17 @@ class Runner:
         amp = math.radians(step.amplitude_deg)
         duration = step.cycles / step.freq_hz
         period = 1.0 / SINUSOID_HZ
-        t0 = time.monotonic()
+        clock = RobotClock()
+        t0 = clock.now(r.view())
         max_err = max_rcm = 0.0
-        while (t := time.monotonic() - t0) < duration:
+        while True:
+            v = r.view()
+            t = clock.now(v) - t0
+            if t >= duration:
+                break
             target = list(center)
             target[axis] = center[axis] + amp * math.sin(2 * math.pi * step.freq_hz * t)
             r.servo_pivot(*target)
-            v = r.view()
             if v.pivot_measured is not None and v.pivot_setpoint is not None and t > 0.5:
                 # the robot's own setpoint against its measurement: the tracking of seed 002 4.3
                 max_err = max(max_err, abs(v.pivot_setpoint[axis] - v.pivot_measured[axis]))
@@ -292,6 +314,8 @@ class Runner:
                 missing = ""
             except KeyError as exc:
                 ok, missing = False, str(exc.args[0])
+            except (TypeError, ArithmeticError) as exc:  # e.g. a division by a reading that is 0 now
+                ok, missing = False, f"cannot evaluate it now: {exc}"
             if ok:
                 shown = {k: v for k, v in names.items() if k in step.that and isinstance(v, float)}
                 return {}, ", ".join(f"{k}={v:.3g}" for k, v in shown.items())

@@ -25,7 +25,8 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 from pneuma.robot.errors import ParameterError
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pneuma.server.demos.expr import compile_expr
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 
 class _Step(BaseModel):
@@ -53,9 +54,12 @@ class Wait(_Step):
     seconds: float = Field(gt=0, le=600)
 
 
+Point = Annotated[list[float], Field(min_length=3, max_length=3)]
+
+
 class HandGuideTo(_Step):
     do: Literal["hand_guide_to"]
-    point_m: list[float] | Literal["default_rcm"] = "default_rcm"
+    point_m: Point | Literal["default_rcm"] = "default_rcm"
     """Where the tool tip is guided (base frame), or the robot's default trocar point."""
     tolerance_m: float = Field(0.002, gt=0, le=0.05)
     timeout_s: float = Field(30.0, gt=0, le=120)
@@ -104,6 +108,12 @@ class HapticGain(_Step):
     """The gain as a multiple of the robot's stability limit (instead of ``beta``)."""
     expect: Literal["ok", "refused"] = "ok"
 
+    @model_validator(mode="after")
+    def _one_gain(self) -> HapticGain:
+        if (self.beta is None) == (self.times_limit is None):
+            raise ValueError("give either beta or times_limit (the gain as a multiple of the limit)")
+        return self
+
 
 class Assert(_Step):
     do: Literal["assert"]
@@ -111,6 +121,15 @@ class Assert(_Step):
     """An expression over the robot's state (see ``demos/expr.py``), e.g. ``rcm_error_mm < 3``."""
     within_s: float = Field(0.0, ge=0, le=120)
     """Wait up to this long for it to hold."""
+
+    @field_validator("that")
+    @classmethod
+    def _compiles(cls, that: str) -> str:
+        try:
+            compile_expr(that)
+        except ParameterError as exc:
+            raise ValueError(str(exc)) from None
+        return that
 
 
 class Record(_Step):
@@ -160,5 +179,9 @@ def load_session(path: Path) -> Session:
             msg = err["msg"]
             if err["type"] == "union_tag_invalid":
                 msg = f"unknown step; steps: {', '.join(STEP_NAMES)}"
+            elif err["type"] == "union_tag_not_found":
+                msg = f"the step has no do (what to do); steps: {', '.join(STEP_NAMES)}"
+            elif err["type"] == "value_error":
+                msg = msg.removeprefix("Value error, ")
             parts.append(f"{where}: {msg}")
         raise ParameterError(f"{path}: " + "; ".join(parts)) from None
