@@ -4,15 +4,24 @@ Cascade per mechanical joint phi: position PD (Table 2) plus friction compensati
 model (Table 1) gives the joint torque reference; eq. (3) turns it into the cylinder force
 reference; the pneumatic force PI of Fig. 6 (Table 2) gives the valve voltage. The external force
 observer (eq. (5)-(9)) runs beside it on the same measurements.
+
+The chambers integrate the valve voltage into cylinder force (:func:`chamber_force_rate`), so the
+force PI follows a step of its reference with a lag of 1 / (K_ap x that rate), about 80 ms here. The
+Coulomb compensation steps by 2 D e^(2 mu |q1|) at every velocity reversal: through that lag alone
+the joint would sit stuck for about 100 ms at each reversal while the reference moves away (the
+fingers' 3-4 deg peaks of the 4.1 sinusoids). Its change is therefore also fed straight to the
+valve, as the voltage that makes the chambers deliver it (the inverse of their integrator), and the
+switch itself is spread over ``friction_switch_s`` so that this voltage stays within the valve's range.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from pneuma.robot.control.actuation import forceps_cylinder_force, to_volts
+from pneuma.robot.control.actuation import areas, forceps_cylinder_force, to_volts
 from pneuma.robot.control.filters import PI, Differentiator, LowPass
 from pneuma.robot.model import forceps as fm
 from pneuma.robot.model.params import NOMINAL, RobotParams
@@ -24,6 +33,36 @@ REST_S = 0.05
 """A reference still for this long is at rest (a step's plateau), not passing a reversal."""
 STUCK_RAD_S = 1.0
 """The breakaway push fades out as the (5 Hz filtered) joint speed rises to this."""
+
+
+def chamber_force_rate(params: RobotParams = NOMINAL) -> float:
+    """How fast a forceps cylinder's force f = A_a P_a - A_b P_b (seed 000 3.4) grows per valve volt
+    about the 5 V centre, N/(s V): the plant the force PI of Fig. 6 closes its loop around.
+
+    With the piston still, each chamber's pressure follows dP/dt = n R T m_dot / V (seed 001
+    eq. (6)-(7), polytropic as the plant); the valve feeds one chamber from the supply and vents the
+    other, each an ISO 6358 flow through the valve's conductance opened 1 / span per volt. Taken
+    at mid stroke with both chambers at mid pressure, where the force loop works at a reversal.
+    """
+    pn = params.pneumatics
+    air, fp = pn.air, pn.forceps
+    a_a, a_b = areas(fp.cylinder)
+    tube = math.pi * fp.tube.inner_diameter_m**2 / 4.0 * fp.tube.length_m
+    v_a = fp.cylinder.dead_volume_m3 + tube + a_a * fp.cylinder.stroke_m / 2.0
+    v_b = fp.cylinder.dead_volume_m3 + tube + a_b * fp.cylinder.stroke_m / 2.0
+    atm = air.atmosphere_pa
+    supply = fp.supply_gauge_pa + atm
+    mid = 0.5 * (supply + atm)
+    b = pn.valve.critical_ratio_b_1
+
+    def subsonic(ratio: float) -> float:  # ISO 6358: 1 when choked
+        return math.sqrt(1.0 - ((ratio - b) / (1.0 - b)) ** 2) if ratio > b else 1.0
+
+    per_volt = fp.valve_conductance_m3_per_s_pa * air.density_anr_kg_per_m3 / pn.valve.span_v
+    m_in = per_volt * supply * subsonic(mid / supply)
+    m_out = per_volt * mid * subsonic(atm / mid)
+    n_r_t = air.polytropic_n_1 * air.gas_constant_j_per_kg_k * air.temperature_k
+    return n_r_t * (a_a * m_in / v_a + a_b * m_out / v_b)
 
 
 @dataclass(frozen=True)
@@ -88,7 +127,13 @@ class ForcepsController:
         self.deadband = g.friction_deadband_rad_s
         self.error_band = g.friction_error_band_rad
         self.error_dead = g.friction_error_deadzone_rad
+        self.switch_s = g.friction_switch_s
+        self.force_rate_n_per_s_v = chamber_force_rate(params)
         self._still_s = np.zeros(3)
+        self.coulomb_direction = np.zeros(3)
+        """The reference's sgn in eq. (4), as switched (over ``friction_switch_s``) at reversals."""
+        self.feedforward_v = np.zeros(3)
+        """The valve voltage that delivers this tick's change of the Coulomb compensation."""
         self.phi_ref_prev: F64 | None = None
         self.estimate = ForcepsEstimate(np.zeros(3), fm.tip_force(np.zeros(2), np.zeros(2)), 0.0)
 
@@ -99,6 +144,8 @@ class ForcepsController:
         self.observer_lp.reset()
         self.phi_ref_prev = None
         self._still_s[:] = 0.0
+        self.coulomb_direction = np.zeros(3)
+        self.feedforward_v = np.zeros(3)
 
     def measured_torque(self, p_gauge: F64) -> F64:
         """Driving torques tau_phi of the mechanical joints from the pressures, eq. (3)."""
@@ -118,6 +165,7 @@ class ForcepsController:
         self.phi_ref_prev = phi_ref
         tau_ref = self.Kpp * (phi_ref - phi) + self.Kpd * (phi_ref_dot - phi_dot)
         hold = np.zeros(3)
+        feedforward = np.zeros(3)
         if self.friction_compensation:
             # eq. (4) on the reference velocity; with the reference at rest, the direction the
             # error asks for, so that a small step breaks the joint free (1 deg steps, seed 000 4.1)
@@ -131,15 +179,25 @@ class ForcepsController:
                 (np.abs(e) - self.error_dead) / (self.error_band - self.error_dead), 0, 1
             )
             error_dir *= np.clip(1.0 - np.abs(phi_dot_slow) / STUCK_RAD_S, 0.0, 1.0)  # withdrawn once moving
-            direction = np.where(at_rest, error_dir, np.where(moving, np.sign(phi_ref_dot), 0.0))
+            # sgn(phi_ref') of eq. (4), switched at a reversal at the rate the valve can deliver
+            ramp = 2.0 * self.dt_s / self.switch_s
+            target = np.where(moving, np.sign(phi_ref_dot), 0.0)
+            ref_dir = self.coulomb_direction + np.clip(target - self.coulomb_direction, -ramp, ramp)
+            # the switch's force change, made by the chambers' inverse: volts = force rate / rate per volt
+            step_nm = self.friction.coulomb(ref_dir - self.coulomb_direction, float(q[0]))
+            step_n = fm.cylinder_force_from_tau_phi(step_nm, self.p.forceps)  # eq. (3) inverted
+            feedforward = step_n / (self.dt_s * self.force_rate_n_per_s_v)
+            self.coulomb_direction = ref_dir
+            direction = np.where(at_rest, error_dir, ref_dir)
             hold = np.where(at_rest, self.friction.coulomb(error_dir, float(q[0])), 0.0)
             tau_ref += self.friction.torque(phi_ref_dot, float(q[0]), np.inf) + self.friction.coulomb(
                 direction, float(q[0])
             )
+        self.feedforward_v = feedforward
         f_ref = fm.cylinder_force_from_tau_phi(tau_ref, self.p.forceps)  # eq. (3) inverted
         f = forceps_cylinder_force(p_gauge, self.p)
         self._observe(phi, phi_dot_slow, q, f, hold)
-        return to_volts(self.force_pi(f_ref - f))
+        return to_volts(self.force_pi(f_ref - f) + feedforward)
 
     def _observe(self, phi: F64, phi_dot: F64, q: F64, f_cyl: F64, hold: F64) -> None:
         """External force observer, eq. (5)-(9): tau_phi_ext = tau_phi - Z.

@@ -64,10 +64,18 @@ class ForcepsGains:
         "not given: and stops within 0.15 deg of the target, where pushing by the Coulomb level "
         "would make the joint hunt about its setpoint against the static friction",
     )
+    friction_switch_s: float = param(
+        0.02,
+        f"not given: at a velocity reversal the Coulomb compensation of eq. (4) ({SEED_FORCEPS}) passes "
+        "from one sign to the other over 20 ms, fed to the valve as a force rate (ForcepsController): "
+        "2 D e^(2 mu |q1|) / (r 20 ms) is 2.3 V on a finger at |q1| = 60 deg and 1.8 V on q1, within "
+        "the valve's 5 V half range beside the force PI; the 0.5 Hz, 60 deg reference of 4.1 moves "
+        "0.06 deg in it",
+    )
     velocity_filter_hz: float = param(
         60.0,
-        "not given: filter of the differentiated potentiometers for the D term, well above the 16 Hz "
-        "the fingers' loop rings at with a slower one",
+        "not given: filter of the differentiated potentiometers for the D term, well above the "
+        "fingers' 2 Hz force-loop crossover",
     )
     observer_velocity_filter_hz: float = param(
         5.0, "not given: the observer's friction term (eq. (4)) uses a quieter velocity than the D term"

@@ -5,8 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pneuma.robot.control.forceps import ForcepsController, ForcepsFriction
+from pneuma.robot.control.actuation import forceps_cylinder_force
+from pneuma.robot.control.forceps import ForcepsController, ForcepsFriction, chamber_force_rate
 from pneuma.robot.experiments.rig import make_plant
+from pneuma.robot.model import forceps as fm
+from pneuma.robot.model.params import NOMINAL
 
 
 def test_observer_reads_no_force_in_free_motion() -> None:
@@ -42,3 +45,69 @@ def test_friction_model_is_eq4_with_the_capstan_on_the_fingers() -> None:
     assert math.isclose(z[2], -(5e-5 + 5e-3 * capstan))
     # below the dead band only the viscous term is left
     np.testing.assert_allclose(f.torque(np.full(3, 0.01), 0.0, deadband_rad_s=0.05), [1e-5, 5e-7, 5e-7])
+
+
+def test_chamber_force_rate_is_the_plants() -> None:
+    """The force rate per valve volt the feedforward inverts is what the chambers deliver: a valve
+    held 0.5 V either side of its centre (past the 6 ms line) on a still piston, noise and mismatch off."""
+
+    def rate(offset_v: float, j: int) -> float:
+        plant = make_plant(noise=False, mismatch_scale=0.0)
+        u = np.full(11, 5.0)
+        u[6 + j] += offset_v
+        f = [forceps_cylinder_force(plant.step(u).pressure_gauge_pa, plant.nominal)[j] for _ in range(20)]
+        return (f[19] - f[11]) / 8e-3
+
+    for j in range(3):
+        measured = (rate(0.5, j) - rate(-0.5, j)) / 1.0
+        assert abs(measured / chamber_force_rate(NOMINAL) - 1.0) < 0.1
+
+
+def test_coulomb_switch_at_a_reversal_is_fed_to_the_valve() -> None:
+    """Through a reversal of the reference the Coulomb compensation of eq. (4) passes from +1 to -1
+    within ``friction_switch_s`` (beyond the reference's dead band), and the feedforward volts over
+    the switch deliver exactly its force change, 2 D / r per finger, at the chambers' force rate."""
+    ctrl = ForcepsController()
+    g = NOMINAL.gains.forceps
+    pot = np.zeros(3)
+    p_gauge = np.full((11, 2), 250e3)
+    A, w = math.radians(60), math.pi  # the 0.5 Hz, 60 deg q2 of seed 000 4.1, reversing at t = 0.5 s
+    dirs, volts = [], []
+    for k in range(1000):
+        ctrl.step(pot, p_gauge, np.array([0.0, A * math.sin(w * k * 1e-3), 0.0]))
+        dirs.append(ctrl.coulomb_direction[1])
+        volts.append(ctrl.feedforward_v[1])
+    d = np.array(dirs)
+    switching = np.flatnonzero((d < 1.0) & (d > -1.0))
+    window_s = 2 * g.friction_deadband_rad_s / (A * w * w)  # the reference's own dead band about 0
+    assert switching.size * 1e-3 <= g.friction_switch_s + window_s + 2e-3
+    assert d[400] == 1.0 and d[600] == -1.0
+    delivered_n = sum(volts[100:]) * 1e-3 * ctrl.force_rate_n_per_s_v  # after the start from rest
+    expected_n = -2 * NOMINAL.forceps.Dg_nm / NOMINAL.forceps.rgL_m  # q1 = 0: no capstan
+    assert math.isclose(delivered_n, expected_n, rel_tol=1e-9)
+    assert max(abs(v) for v in volts) < 2.5  # within the valve's half range beside the force PI
+
+
+def test_fingers_force_crosses_the_friction_band_promptly_at_a_reversal() -> None:
+    """On the plant, at a reversal of the 60 deg, 0.5 Hz q2 sinusoid, a finger's cylinder force
+    reaches 80 % of the new Coulomb level within 40 ms (through the force PI alone it takes about
+    75 ms, with the joint stuck meanwhile), and q2 stays within 2 deg of the reference."""
+    plant = make_plant()
+    ctrl = ForcepsController(plant.nominal)
+    u = np.full(11, 5.0)
+    frame = plant.read()
+    A = math.radians(60)
+    t_log, f_log, e_log = [], [], []
+    for k in range(2300):
+        t = k * 1e-3
+        q_ref = np.array([0.0, A * math.sin(math.pi * max(t - 0.5, 0.0)), 0.0])  # reverses at 1 s and 2 s
+        u[6:9] = ctrl.step(frame.forceps_pot_m, frame.pressure_gauge_pa, q_ref)
+        frame = plant.step(u)
+        t_log.append(t + 1e-3)
+        f_log.append(forceps_cylinder_force(frame.pressure_gauge_pa, plant.nominal)[1])
+        e_log.append(abs(plant.truth().forceps_q_rad[1] - q_ref[1]))
+    t_a, f_a = np.array(t_log), np.array(f_log)
+    level = fm.cylinder_force_from_tau_phi(ctrl.friction.coulomb(np.ones(3), 0.0), plant.nominal.forceps)[1]
+    reached = np.flatnonzero((t_a > 2.0) & (f_a > 0.8 * level))
+    assert reached.size and t_a[reached[0]] - 2.0 < 0.04
+    assert math.degrees(max(e for t, e in zip(t_log, e_log, strict=True) if t > 1.5)) < 2.0

@@ -16,11 +16,14 @@ from pneuma.robot.experiments.registry import EXPERIMENTS
 _run = run_fast
 
 
-def test_tracking_q1_meets_the_papers_mean_error() -> None:
-    """q1 follows the 60 deg, 0.4 Hz sinusoid with a mean error below the paper's 0.87 deg."""
+def test_tracking_meets_the_papers_mean_errors() -> None:
+    """q1 and q2 follow the 60 deg sinusoids (0.4 and 0.5 Hz) with mean errors below the paper's
+    0.87 and 0.59 deg, and the reversals' peaks stay near the paper's 2 deg."""
     m = _run("forceps-tracking")
     assert m["mae_q1_deg"] < 0.87
-    assert m["mae_q2_deg"] < 2.5  # the paper reports 0.59: not reached yet (see the README table)
+    assert m["mae_q2_deg"] < 0.59
+    assert m["max_err_q1_deg"] < 3.0
+    assert m["max_err_q2_deg"] < 3.5
     assert all(math.isfinite(float(v)) for v in m.values())
 
 
