@@ -27,8 +27,10 @@ from viser.extras import ViserUrdf
 
 SCENE_HZ = 40.0
 """Scene updates per second: above the 30 Hz floor with margin for the host's stalls."""
-PLOT_HZ = 10.0
-"""Plot redraws per second: each sends the whole window, so they go slower than the scene."""
+PLOT_HZ = 4.0
+"""Plot redraws per second: each sends the whole window, so they go much slower than the scene."""
+PLOT_SAMPLE_HZ = 20.0
+"""Plot points per second (a 10 s window is 200 points a series, some 150 KiB/s a page in all)."""
 PLOT_WINDOW_S = 10.0
 FORCE_SCALE_M_PER_N = 0.05
 """Arrow length per newton: a 1 N tip force is drawn 5 cm long, the scale of the instrument."""
@@ -187,7 +189,7 @@ class RobotScene:
         g = server.gui
         self.status = g.add_markdown("**connecting...**", order=0)
         self._status_text = ""
-        n = int(PLOT_WINDOW_S * SCENE_HZ)
+        n = int(PLOT_WINDOW_S * PLOT_SAMPLE_HZ)
         self._t: deque[float] = deque(maxlen=n)
         self._series: dict[str, deque[float]] = {}
         self._plots: list[tuple[viser.GuiUplotHandle, list[str]]] = []
@@ -326,7 +328,8 @@ class RobotScene:
         if label != self._force_text:
             self.force_label.text = label
             self._force_text = label
-        self._sample(f)
+        if self.frames_sent % max(1, round(SCENE_HZ / PLOT_SAMPLE_HZ)) == 0:
+            self._sample(f)
 
     def _update_status(self, f: Frame) -> None:
         st = f.state

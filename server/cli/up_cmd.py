@@ -173,8 +173,10 @@ def start_stack(
         raise ParameterError(f"--zenoh-listen {zenoh_listen!r}: expected tcp/HOST:PORT")
     try:
         check_port_free(*zp)
-    except ParameterError as exc:
-        raise ParameterError(f"Zenoh {exc} (--zenoh-listen)") from None
+    except ParameterError:
+        raise ParameterError(
+            f"Zenoh port {zp[1]} on {zp[0]} is not free; choose another with --zenoh-listen tcp/HOST:PORT"
+        ) from None
     store = TokenStore(tokens_path())
     operator = store.create("operator", "up-operator")
     monitor = store.create("monitor", "up-monitor")
