@@ -15,10 +15,12 @@ import urllib.request
 from collections import deque
 from dataclasses import dataclass
 
-CONSOLE_SERVO_TIMEOUT_MS = 200.0
+CONSOLE_SERVO_TIMEOUT_MS = 500.0
 """The robot's pivot-stream watchdog under a console: the stream crosses the console process, which
 shares a host with the robot and the browsers; 50 ms (the robot's default, for a client beside it)
-trips on this 2-core host's ordinary stalls, 200 ms (twice MoveIt Servo's 100 ms) does not."""
+and even 200 ms trip on this 2-core host's stalls under load. The stream carries a target (itself
+inside the limits, approached at the pivot rate limit), not a velocity, so a longer watchdog only
+lets the arm finish its approach to the last target before it holds."""
 READY_TIMEOUT_S = 30.0
 """Generous: the first start compiles the plant (numba caches it for the next)."""
 

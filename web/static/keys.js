@@ -9,8 +9,12 @@
   const DEG = Math.PI / 180;
 
   function typing(ev) {
+    // an input, or a focused slider, keeps its own keys
     const t = ev.target;
-    return t && (t.tagName === "INPUT" || t.tagName === "TEXTAREA" || t.isContentEditable);
+    return (
+      t &&
+      (t.tagName === "INPUT" || t.tagName === "TEXTAREA" || t.isContentEditable || t.getAttribute("role") === "slider")
+    );
   }
 
   function post(path, body) {
