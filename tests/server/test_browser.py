@@ -387,3 +387,49 @@ def test_escape_estops_the_robot_whoever_holds_the_lease(context: BrowserContext
     assert "estop" in st["operating_state"]["faults"]
     assert st["lease"]["holder"] == "bob"  # the e-stop did not need, nor take, the lease
     expect(status(page)).to_contain_text(re.compile(r"state\s+FAULT"))
+
+
+# ----------------------------------------------------------------------------------------- replay
+@pytest.mark.browser
+def test_a_replay_drives_the_scene_and_its_controls(browser: Browser, stack: Stack, tmp_path: Path) -> None:
+    """A recording of the robot, played by ``pneuma replay --console``, shows in the headless browser
+    as the replayed robot (io replay) with the Replay panel; Pause there pauses the player."""
+    import sys
+
+    import zenoh
+    from conftest import Proc, free_port
+    from pneuma.robot.node.config import client_config
+    from pneuma.robot.recording.writer import Recorder
+
+    path = tmp_path / "arm1.mcap"
+    session = zenoh.open(client_config(stack.zenoh_endpoint))
+    try:
+        rec = Recorder().start(session, ROBOT, path)
+        time.sleep(3.0)
+        summary = rec.stop()
+    finally:
+        session.close()
+    assert summary.messages > 100, summary.format()
+    port, zport = free_port(), free_port()
+    env = dict(os.environ, PNEUMA_HOME=str(tmp_path / "home"), PYTHONUNBUFFERED="1")
+    argv = [sys.executable, "-m", "pneuma.robot.cli.main", "replay", str(path), "--console", "--loop"]
+    player = Proc([*argv, "--port", str(port), "--listen", f"tcp/127.0.0.1:{zport}"], env)
+    try:
+        url = player.wait_for("operator: ").split("operator: ", 1)[1].strip()
+        ctx = browser.new_context(viewport=VIEWPORT)
+        ctx.add_init_script(FRAME_CAP_JS)
+        ctx.set_default_timeout(UI_TIMEOUT_MS)
+        try:
+            page = ctx.new_page()
+            resp = page.goto(url)
+            assert resp is not None and resp.status == 200
+            expect(page.get_by_text(re.compile(r"arm1\s+·\s+replay"))).to_be_visible()
+            expect(page.get_by_text("arm1.mcap")).to_be_visible()
+            page.get_by_role("button", name="Pause").click()
+            expect(page.get_by_text(re.compile(r"·\s+paused"))).to_be_visible()
+            expect(page.get_by_role("button", name="Play")).to_be_visible()
+            assert page.get_by_role("button", name="Enable").count() == 0  # a replay takes no commands
+        finally:
+            ctx.close()
+    finally:
+        player.stop()
