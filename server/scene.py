@@ -72,22 +72,18 @@ class Frame:
 
 
 def read_frame(link: RobotLink) -> Frame:
-    st = link.state()
-    arm = link.latest(P.ARM_MEASURED_JS, P.JointState)
-    forceps = link.latest(P.FORCEPS_MEASURED_JS, P.JointState)
-    rcm = link.latest(P.RCM_MEASURED_CP, P.RcmState)
-    ps = link.latest(P.PIVOT_SETPOINT_JS, P.PivotState)
-    pm = link.latest(P.PIVOT_MEASURED_JS, P.PivotState)
-    registered = st is not None and st.rcm_registered
+    """The commander's view of the robot (``RobotLink.view``: pivot and RCM only once registered),
+    plus what only the scene draws: the tool's orientation, the wrench, the truth, the pressures."""
+    v = link.view()
     return Frame(
-        state=st,
-        arm=None if arm is None else arm.position,
-        forceps=None if forceps is None else forceps.position,
+        state=v.operating_state,
+        arm=v.arm_js,
+        forceps=v.forceps_js,
         tool=link.latest(P.TOOL_MEASURED_CP, P.CartesianPose),
-        rcm=None if rcm is None else rcm.position,
-        pivot_sp=ps.position if ps is not None and registered else None,
-        pivot_meas=pm.position if pm is not None and registered else None,
-        rcm_error_m=pm.rcm_error_m if pm is not None and registered else None,
+        rcm=v.rcm_m,
+        pivot_sp=v.pivot_setpoint,
+        pivot_meas=v.pivot_measured,
+        rcm_error_m=v.rcm_error_m,
         wrench=link.latest(P.FORCEPS_MEASURED_CF, P.ForcepsWrench),
         truth=link.latest(P.SIM_TRUTH, P.SimTruth),
         pressures=link.latest(P.PRESSURES, P.Pressures),
