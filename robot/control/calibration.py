@@ -1,7 +1,8 @@
 """Calibration procedures run on the robot (or the plant), whose results the controllers load.
 
 - forceps friction identification (seed 000 3.2): Coulomb terms D from slow motion, viscous C from
-  fast motion, the capstan mu from the fingers' Coulomb level with the first joint bent;
+  fast motion, the capstan mu from the fingers' Coulomb level with the first joint bent, and the
+  static (breakaway) friction from the torque each joint stood against at the slow reversals;
 - yaw inertia estimation (seed 002 eq. (29)-(32), section 4.1): see ``inertia.py``.
 
 Each takes a ``step(valves) -> SensorFrame`` callable, so the same code drives the plant in process
@@ -26,6 +27,14 @@ SLOW_RAD_S = 0.3
 FAST_RAD_S = 2.0
 SWEEP_RAD = math.radians(35.0)
 CAPSTAN_Q1_RAD = math.radians(60.0)
+BREAK_DETECT_RAD = math.radians(0.2)
+"""A joint stopped at a reversal has broken free once it has moved this far the new way: above the
+smoothed potentiometer noise (0.1 deg trips on it), and early, before the chambers push on."""
+TORQUE_SMOOTH_TICKS = 5
+"""Moving average (ticks) of the torque trace the breakaway is read from: pressure noise off the peak."""
+ANGLE_SMOOTH_TICKS = 20
+"""...and of the angle: 0.3 mrad rms of potentiometer noise left, so that its swings over a whole
+stuck spell stay under BREAK_DETECT_RAD."""
 
 
 def _sweep(
@@ -36,9 +45,12 @@ def _sweep(
     speed: float,
     q_base: np.ndarray,
     cycles: int = 2,
+    breakaways: list[tuple[float, float]] | None = None,
 ) -> tuple[SensorFrame, list[float], list[float]]:
     """Triangle-wave the mechanical joint ``joint`` at ``speed``; return the torques and the ramp
-    velocities sampled in the constant-speed middle of each ramp."""
+    velocities sampled in the constant-speed middle of each ramp. With ``breakaways``, also append
+    (new direction, peak torque) of each reversal: the torque the joint stood still against until
+    it broke free, its static friction."""
     from pneuma.robot.model import forceps as fm
 
     u = np.full(11, 5.0)
@@ -47,6 +59,7 @@ def _sweep(
     period = 4.0 * half
     n = round(cycles * period / 1e-3)
     tau, vel = [], []
+    trace_tau, trace_phi, reversals = [], [], []
     for k in range(n):
         t = k * 1e-3
         ph = (t % period) / period
@@ -60,7 +73,57 @@ def _sweep(
             # the commanded ramp speed: at constant speed the joint follows it, and it is noise-free
             tau.append(float(ctrl.measured_torque(frame.pressure_gauge_pa)[joint]))
             vel.append(speed if ph < 0.5 else -speed)
+        if breakaways is not None:
+            trace_tau.append(float(ctrl.measured_torque(frame.pressure_gauge_pa)[joint]))
+            trace_phi.append(float(ctrl.measured_phi(frame.forceps_pot_m)[joint]))
+            if k > 0 and ((k - 1) * 1e-3 % period) / period < 0.5 <= ph:
+                reversals.append((k, -1.0))  # the top: the reference turns negative
+            elif k > 0 and ph < ((k - 1) * 1e-3 % period) / period:
+                reversals.append((k, 1.0))
+    if breakaways is not None:
+        breakaways += _breakaways(np.array(trace_tau), np.array(trace_phi), reversals, round(half / 2e-3))
     return frame, tau, vel
+
+
+def _breakaways(
+    tau: np.ndarray, phi: np.ndarray, reversals: list[tuple[int, float]], window: int
+) -> list[tuple[float, float]]:
+    """At each reversal: the largest torque the new way before the joint, from where it stopped,
+    moved BREAK_DETECT_RAD the new way."""
+    tau_s = np.convolve(tau, np.ones(TORQUE_SMOOTH_TICKS) / TORQUE_SMOOTH_TICKS, mode="same")
+    phi_s = np.convolve(phi, np.ones(ANGLE_SMOOTH_TICKS) / ANGLE_SMOOTH_TICKS, mode="same")
+    out = []
+    for k, d in reversals[1:]:  # the first reversal follows the start-up
+        seg = slice(k, min(k + window, len(tau)))
+        along = phi_s[seg] * d
+        moved = along - np.minimum.accumulate(along) > BREAK_DETECT_RAD  # from where it turned
+        if moved.any():
+            j = k + int(np.argmax(moved))
+            out.append((d, float(tau_s[k : j + 1][np.argmax(tau_s[k : j + 1] * d)])))
+    return out
+
+
+def _fit_joint(
+    step: Step, frame: SensorFrame, ctrl: ForcepsController, joint: int, q_base: np.ndarray
+) -> tuple[SensorFrame, float, float, float]:
+    """C, D and the static friction of one mechanical joint about ``q_base`` from a slow and a
+    fast sweep; the static friction from the slow sweep's reversals, where the joint stops."""
+    taus, vels = [], []
+    breaks: list[tuple[float, float]] = []
+    for speed in (SLOW_RAD_S, FAST_RAD_S):
+        frame, tau, vel = _sweep(
+            step, frame, ctrl, joint, speed, q_base, breakaways=breaks if speed == SLOW_RAD_S else None
+        )
+        taus += tau
+        vels += vel
+    v = np.array(vels)
+    # tau = C v + D sgn(v) + b: b absorbs a constant load (rod-area imbalance, gravity)
+    A = np.stack([v, np.sign(v), np.ones_like(v)], 1)
+    (c, d, b), *_ = np.linalg.lstsq(A, np.array(taus), rcond=None)
+    up = [t - b for dd, t in breaks if dd > 0]
+    down = [b - t for dd, t in breaks if dd < 0]
+    static = float(np.mean(up + down)) if up and down else float("nan")
+    return frame, max(float(c), 0.0), max(float(d), 0.0), static
 
 
 def identify_forceps_friction(
@@ -69,25 +132,18 @@ def identify_forceps_friction(
     """Fit tau = C phi' + D sgn(phi') per joint from slow and fast sweeps (seed 000 3.2)."""
     # Identification runs without friction compensation, as on a new instrument.
     ctrl = ForcepsController(params, friction_compensation=False)
-    C, D = [0.0] * 3, [0.0] * 3
+    C, D, S = [0.0] * 3, [0.0] * 3, [1.0] * 3
     for j in range(3):
-        taus, vels = [], []
-        for speed in (SLOW_RAD_S, FAST_RAD_S):
-            frame, tau, vel = _sweep(step, frame, ctrl, j, speed, np.zeros(3))
-            taus += tau
-            vels += vel
-        v = np.array(vels)
-        # tau = C v + D sgn(v) + b: b absorbs a constant load (rod-area imbalance, gravity)
-        A = np.stack([v, np.sign(v), np.ones_like(v)], 1)
-        (c, d, _b), *_ = np.linalg.lstsq(A, np.array(taus), rcond=None)
-        C[j], D[j] = max(float(c), 0.0), max(float(d), 0.0)
+        frame, C[j], D[j], static = _fit_joint(step, frame, ctrl, j, np.zeros(3))
+        if D[j] > 0 and math.isfinite(static):
+            S[j] = max(static / D[j], 1.0)  # a breakaway below the Coulomb level is noise: none
     # Capstan factor: the fingers' Coulomb level with q1 bent, exp(2 mu |q1|) (eq. (4)).
     _, tau, vel = _sweep(step, frame, ctrl, 1, SLOW_RAD_S, np.array([CAPSTAN_Q1_RAD, 0.0, 0.0]))
     v = np.array(vel)
     t_arr = np.array(tau) - C[1] * v
     d_bent = 0.5 * float(np.mean(t_arr[v > 0]) - np.mean(t_arr[v < 0]))
     mu = math.log(max(d_bent, 1e-9) / max(D[1], 1e-9)) / (2.0 * CAPSTAN_Q1_RAD)
-    return ForcepsFriction((C[0], C[1], C[2]), (D[0], D[1], D[2]), max(mu, 0.0))
+    return ForcepsFriction((C[0], C[1], C[2]), (D[0], D[1], D[2]), max(mu, 0.0), (S[0], S[1], S[2]))
 
 
 def save_friction(f: ForcepsFriction, path: Path) -> None:
@@ -98,4 +154,9 @@ def load_friction(path: Path) -> ForcepsFriction:
     doc = json.loads(path.read_text())
     if doc.get("kind") != "forceps_friction":
         raise ValueError(f"{path} is not a forceps friction calibration")
-    return ForcepsFriction(tuple(doc["C_nm_s_per_rad"]), tuple(doc["D_nm"]), float(doc["mu_1"]))
+    return ForcepsFriction(
+        tuple(doc["C_nm_s_per_rad"]),
+        tuple(doc["D_nm"]),
+        float(doc["mu_1"]),
+        tuple(doc.get("static_ratio_1", (1.0, 1.0, 1.0))),  # older files: eq. (4) alone
+    )

@@ -12,11 +12,22 @@ the joint would sit stuck for about 100 ms at each reversal while the reference 
 fingers' 3-4 deg peaks of the 4.1 sinusoids). Its change is therefore also fed straight to the
 valve, as the voltage that makes the chambers deliver it (the inverse of their integrator), and the
 switch itself is spread over ``friction_switch_s`` so that this voltage stays within the valve's range.
+The force PI sees the fed-forward push only when the volts have reached the chambers (spool lag
+and tube delay), so that it does not drive the same change a second time.
+
+Static friction is beyond eq. (4) (seed 000 5 names it as the first limit of both tracking and the
+estimate): a joint stopped at a reversal stays stuck until its drive exceeds the breakaway level,
+and the position error must grow until it does. A joint the moving reference has left behind and
+that does not follow is pushed by that level instead (``ForcepsFriction.static_ratio_1``,
+identified from the reversals of the friction sweep), fed forward like the switch; the push is
+withdrawn as soon as the joint follows, and the observer counts it as friction while the joint
+stands still.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +44,14 @@ REST_S = 0.05
 """A reference still for this long is at rest (a step's plateau), not passing a reversal."""
 STUCK_RAD_S = 1.0
 """The breakaway push fades out as the (5 Hz filtered) joint speed rises to this."""
+BREAK_BEHIND_RAD = math.radians(0.3)
+"""A joint the moving reference has left this far behind, and that is not following, is stuck:
+about 3 x the potentiometer noise (1.4 mrad rms), a third of seed 000 4.1's 1 deg resolution."""
+BREAK_FOLLOW_RAD_S = 1.0
+"""...not following: its speed the reference's way (20 Hz filtered, 0.16 rad/s rms of noise) is
+below this, a third of the 4.1 sinusoids' peak speed."""
+BREAK_FILTER_HZ = 20.0
+"""Filter of the differentiated potentiometers that watches for a stuck joint."""
 
 
 def chamber_force_rate(params: RobotParams = NOMINAL) -> float:
@@ -74,12 +93,18 @@ class ForcepsFriction:
     C_nm_s_per_rad: tuple[float, float, float]
     D_nm: tuple[float, float, float]
     mu_1: float
+    static_ratio_1: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    """Breakaway over Coulomb friction per joint (beyond eq. (4), which has none): 1 is eq. (4) alone."""
 
     @staticmethod
     def table1(params: RobotParams = NOMINAL) -> ForcepsFriction:
+        """Table 1's C, D and mu, with the nominal breakaway ratio of the model's seals."""
         f = params.forceps
         return ForcepsFriction(
-            (f.C1_nm_s_per_rad, f.Cg_nm_s_per_rad, f.Cg_nm_s_per_rad), (f.D1_nm, f.Dg_nm, f.Dg_nm), f.mu_1
+            (f.C1_nm_s_per_rad, f.Cg_nm_s_per_rad, f.Cg_nm_s_per_rad),
+            (f.D1_nm, f.Dg_nm, f.Dg_nm),
+            f.mu_1,
+            (params.dynamics.forceps.static_ratio_1,) * 3,
         )
 
     def coulomb(self, direction: F64, q1_rad: float) -> F64:
@@ -134,6 +159,13 @@ class ForcepsController:
         """The reference's sgn in eq. (4), as switched (over ``friction_switch_s``) at reversals."""
         self.feedforward_v = np.zeros(3)
         """The valve voltage that delivers this tick's change of the Coulomb compensation."""
+        self.breakaway = np.zeros(3)
+        """The push beyond the Coulomb level, in its units, while a joint is stuck (static friction)."""
+        self.break_velocity = Differentiator(BREAK_FILTER_HZ, dt_s, 3)
+        fp = params.pneumatics
+        # volts reach the chambers' force through the spool's lag and the tube's transport delay
+        self._ff_delay = round((fp.forceps.tube.delay_s + 1.0 / (2 * math.pi * fp.valve.spool_natural_hz)) / dt_s)
+        self._ff_line: deque[F64] = deque()
         self.phi_ref_prev: F64 | None = None
         self.estimate = ForcepsEstimate(np.zeros(3), fm.tip_force(np.zeros(2), np.zeros(2)), 0.0)
 
@@ -146,6 +178,9 @@ class ForcepsController:
         self._still_s[:] = 0.0
         self.coulomb_direction = np.zeros(3)
         self.feedforward_v = np.zeros(3)
+        self.breakaway = np.zeros(3)
+        self.break_velocity.reset()
+        self._ff_line.clear()
 
     def measured_torque(self, p_gauge: F64) -> F64:
         """Driving torques tau_phi of the mechanical joints from the pressures, eq. (3)."""
@@ -183,16 +218,30 @@ class ForcepsController:
             ramp = 2.0 * self.dt_s / self.switch_s
             target = np.where(moving, np.sign(phi_ref_dot), 0.0)
             ref_dir = self.coulomb_direction + np.clip(target - self.coulomb_direction, -ramp, ramp)
-            # the switch's force change, made by the chambers' inverse: volts = force rate / rate per volt
-            step_nm = self.friction.coulomb(ref_dir - self.coulomb_direction, float(q[0]))
-            step_n = fm.cylinder_force_from_tau_phi(step_nm, self.p.forceps)  # eq. (3) inverted
-            feedforward = step_n / (self.dt_s * self.force_rate_n_per_s_v)
+            q1 = float(q[0])
+            # static friction (beyond eq. (4)): a joint the moving reference has left behind, and
+            # that does not follow, is stuck; it is pushed by the breakaway level, static_ratio x
+            # the Coulomb level, withdrawn as soon as it follows (seed 000 5 names static friction
+            # as what limits both tracking and the estimate)
+            follow = self.break_velocity(phi) * target
+            stuck = moving & ((phi_ref - phi) * target > BREAK_BEHIND_RAD) & (follow < BREAK_FOLLOW_RAD_S)
+            brk_target = np.where(stuck, (np.asarray(self.friction.static_ratio_1) - 1.0) * target, 0.0)
+            brk = self.breakaway + np.clip(brk_target - self.breakaway, -ramp, ramp)
+            # both changes' force, made by the chambers' inverse: volts = force rate / rate per volt
+            change_nm = self.friction.coulomb(ref_dir + brk - self.coulomb_direction - self.breakaway, q1)
+            change_n = fm.cylinder_force_from_tau_phi(change_nm, self.p.forceps)  # eq. (3) inverted
+            feedforward = change_n / (self.dt_s * self.force_rate_n_per_s_v)
             self.coulomb_direction = ref_dir
-            direction = np.where(at_rest, error_dir, ref_dir)
-            hold = np.where(at_rest, self.friction.coulomb(error_dir, float(q[0])), 0.0)
-            tau_ref += self.friction.torque(phi_ref_dot, float(q[0]), np.inf) + self.friction.coulomb(
-                direction, float(q[0])
-            )
+            self.breakaway = brk
+            # the fed-forward push reaches the force PI's reference when the valve's volts reach
+            # the chambers (spool and tube), so that the PI does not push it a second time
+            self._ff_line.append(self.friction.coulomb(ref_dir + brk, q1))
+            fed = self._ff_line.popleft() if len(self._ff_line) > self._ff_delay else self._ff_line[0]
+            push = np.where(at_rest, self.friction.coulomb(error_dir, q1), fed)
+            tau_ref += self.friction.torque(phi_ref_dot, q1, np.inf) + push
+            # what static friction takes while the joint stands still: the at-rest push, or the
+            # breakaway part of the push at a stuck reversal (the observer counts it as friction)
+            hold = np.where(at_rest, self.friction.coulomb(error_dir, q1), self.friction.coulomb(brk, q1))
         self.feedforward_v = feedforward
         f_ref = fm.cylinder_force_from_tau_phi(tau_ref, self.p.forceps)  # eq. (3) inverted
         f = forceps_cylinder_force(p_gauge, self.p)
@@ -202,8 +251,9 @@ class ForcepsController:
     def _observe(self, phi: F64, phi_dot: F64, q: F64, f_cyl: F64, hold: F64) -> None:
         """External force observer, eq. (5)-(9): tau_phi_ext = tau_phi - Z.
 
-        A joint held still against its static friction is pushed by the compensation ``hold``;
-        while it does not move, that push is what its friction takes, so Z counts it.
+        A joint held still against its static friction is pushed by the compensation ``hold`` (at
+        rest, or the breakaway push at a stuck reversal); while it does not move, that push is what
+        its friction takes, so Z counts it.
         """
         tau_phi = fm.tau_phi_from_cylinder_force(f_cyl, self.p.forceps)  # eq. (3)
         z = self.friction.torque(phi_dot, float(q[0]), self.deadband)  # eq. (4)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from pneuma.robot.control.actuation import forceps_cylinder_force
@@ -66,8 +67,9 @@ def test_chamber_force_rate_is_the_plants() -> None:
 def test_coulomb_switch_at_a_reversal_is_fed_to_the_valve() -> None:
     """Through a reversal of the reference the Coulomb compensation of eq. (4) passes from +1 to -1
     within ``friction_switch_s`` (beyond the reference's dead band), and the feedforward volts over
-    the switch deliver exactly its force change, 2 D / r per finger, at the chambers' force rate."""
-    ctrl = ForcepsController()
+    the switch deliver exactly its force change, 2 D / r per finger, at the chambers' force rate.
+    (eq. (4) alone: with no static friction in the model there is no breakaway push.)"""
+    ctrl = ForcepsController(friction=replace(ForcepsFriction.table1(), static_ratio_1=(1.0,) * 3))
     g = NOMINAL.gains.forceps
     pot = np.zeros(3)
     p_gauge = np.full((11, 2), 250e3)
@@ -111,3 +113,43 @@ def test_fingers_force_crosses_the_friction_band_promptly_at_a_reversal() -> Non
     reached = np.flatnonzero((t_a > 2.0) & (f_a > 0.8 * level))
     assert reached.size and t_a[reached[0]] - 2.0 < 0.04
     assert math.degrees(max(e for t, e in zip(t_log, e_log, strict=True) if t > 1.5)) < 2.0
+
+
+def _stuck_then_free(ratio: float) -> tuple[np.ndarray, np.ndarray, ForcepsController]:
+    """A finger whose potentiometer reads still while the q2 reference ramps away for 150 ms, then
+    follows the reference exactly: the breakaway push and the feedforward volts per tick."""
+    ctrl = ForcepsController(friction=replace(ForcepsFriction.table1(), static_ratio_1=(ratio,) * 3))
+    p_gauge = np.full((11, 2), 250e3)
+    speed = 1.0  # rad/s of q2: both fingers' phi move at it
+    brk, volts = [], []
+    for k in range(300):
+        t = k * 1e-3
+        q_ref = np.array([0.0, speed * t, 0.0])
+        q_joint = np.array([0.0, 0.0 if t < 0.15 else q_ref[1], 0.0])
+        pot = fm.phi_from_q(q_joint) / ctrl.Jx
+        ctrl.step(pot, p_gauge, q_ref)
+        brk.append(ctrl.breakaway[1])
+        volts.append(ctrl.feedforward_v[1])
+    return np.array(brk), np.array(volts), ctrl
+
+
+def test_a_stuck_finger_is_pushed_to_its_breakaway_level_and_released_once_it_follows() -> None:
+    """Static friction beyond eq. (4): once the reference has left a still joint 0.3 deg behind,
+    the push rises to (static_ratio - 1) x the Coulomb level (fed to the valve at the chambers'
+    force rate); when the joint follows it is withdrawn, leaving eq. (4)'s Coulomb level."""
+    brk, volts, ctrl = _stuck_then_free(1.3)
+    behind_s = math.radians(0.3) / 1.0
+    assert np.all(brk[: int(behind_s * 1e3) - 1] == 0.0)  # not before the reference is 0.3 deg away
+    assert math.isclose(brk[140], 0.3, rel_tol=1e-9)  # the full breakaway while stuck
+    assert brk[-1] == 0.0  # released once the joint follows
+
+    def level_n(direction: float) -> float:
+        tau = ctrl.friction.coulomb(np.full(3, direction), 0.0)
+        return float(fm.cylinder_force_from_tau_phi(tau, NOMINAL.forceps)[1])
+
+    delivered_n = np.cumsum(volts) * 1e-3 * ctrl.force_rate_n_per_s_v
+    assert math.isclose(delivered_n[149], level_n(1.3), rel_tol=1e-9)  # Coulomb switch-on + breakaway
+    assert math.isclose(delivered_n[-1], level_n(1.0), rel_tol=1e-9)  # the Coulomb level alone
+    # eq. (4) alone (ratio 1): no breakaway push at all
+    brk1, _, _ = _stuck_then_free(1.0)
+    assert np.all(brk1 == 0.0)

@@ -18,22 +18,22 @@ _run = run_fast
 
 def test_tracking_meets_the_papers_mean_errors() -> None:
     """q1 and q2 follow the 60 deg sinusoids (0.4 and 0.5 Hz) with mean errors below the paper's
-    0.87 and 0.59 deg, and the reversals' peaks stay near the paper's 2 deg."""
+    0.87 and 0.59 deg, and the reversals' peaks (static friction) below its 2 deg."""
     m = _run("forceps-tracking")
     assert m["mae_q1_deg"] < 0.87
     assert m["mae_q2_deg"] < 0.59
-    assert m["max_err_q1_deg"] < 3.0
-    assert m["max_err_q2_deg"] < 3.5
+    assert m["max_err_q1_deg"] < 2.0
+    assert m["max_err_q2_deg"] < 2.0
     assert all(math.isfinite(float(v)) for v in m.values())
 
 
-@pytest.mark.parametrize(("name", "ratio"), [("force-z", 0.2), ("force-y", 0.2), ("force-grasp", 0.25)])
-def test_force_observer_errors_stay_a_fraction_of_the_force(name: str, ratio: float) -> None:
+@pytest.mark.parametrize("name", ["force-z", "force-y", "force-grasp"])
+def test_force_observer_errors_stay_a_fraction_of_the_force(name: str) -> None:
     """The sensorless estimate follows the jig's force sensor: max error / max force below the
-    paper's 20 % (the grasp force sits at about 20 %, so it is given 25 %)."""
+    paper's 20 %."""
     m = _run(name)
     assert m["max_force_n"] > 1.0, "the jig was actually pressed"
-    assert m["error_ratio"] < ratio
+    assert m["error_ratio"] < 0.2
     assert m["mean_error_n"] < 0.4
 
 
