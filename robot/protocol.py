@@ -273,6 +273,9 @@ class RobotInfo(Message):
     servo_timeout_s: Finite
     urdf: str
     """The arm with its instrument, as built from the robot's parameters."""
+    calibrations: dict[str, str] = {}
+    """Kind (``forceps_friction``, ``yaw_inertia``) -> the file each loaded calibration came from;
+    a kind not here uses the seeds' table (Table 1 of seed 000, Table 2 of seed 002)."""
 
 
 # --------------------------------------------------------------------------------- -> robot in

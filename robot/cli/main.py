@@ -14,6 +14,10 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "model": ("pneuma.robot.cli.model_cmd", "print the kinematic model and every parameter"),
     "ik": ("pneuma.robot.cli.ik_cmd", "solve the arm for a pivot pose about an RCM"),
     "experiment": ("pneuma.robot.cli.experiment_cmd", "run one of the seeds' experiments in simulation"),
+    "calibrate": (
+        "pneuma.robot.cli.calibrate_cmd",
+        "run a calibration on the simulated instrument and save it",
+    ),
     "robot": ("pneuma.robot.cli.robot_cmd", "run the robot process (controllers, safety, Zenoh)"),
     "sim-device": ("pneuma.robot.cli.sim_device_cmd", "run the simulated plant as an IO board on Zenoh"),
     "bench": ("pneuma.robot.cli.bench_cmd", "run a benchmark (sim: the plant's speed and accuracy)"),

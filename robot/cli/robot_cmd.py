@@ -8,6 +8,7 @@ import signal
 import sys
 import threading
 from pathlib import Path
+from typing import Any
 
 from pneuma.robot.errors import ParameterError
 
@@ -31,6 +32,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="wrist-forceps",
         help="the instrument on the arm (default wrist-forceps)",
     )
+    p.add_argument(
+        "--calibration",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="FILE",
+        help="a calibration from `pneuma calibrate` (forceps friction, yaw inertia) the controllers load "
+        "in place of the seeds' tables (repeatable, one per kind)",
+    )
     p.add_argument("--publish-hz", type=float, default=150.0, help="state publishing rate (default 150)")
     p.add_argument(
         "--servo-timeout-ms",
@@ -46,6 +56,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="sensor-stale fault threshold (default 20 ms). Raise it only for device IO on a "
         "host without real-time scheduling, whose loops can stall for tens of ms",
     )
+
+
+def load_calibrations(paths: list[Path]) -> dict[str, Any]:
+    """Each ``--calibration`` file by its kind; a bad file, or two of one kind, is refused."""
+    from pneuma.robot.control.calibration import load_calibration
+
+    out: dict[str, Any] = {}
+    kinds: dict[type, Path] = {}
+    for path in paths:
+        try:
+            cal = load_calibration(path)
+        except ValueError as exc:
+            raise ParameterError(f"--calibration {exc}") from None
+        if type(cal) in kinds:
+            raise ParameterError(
+                f"--calibration {path}: a second calibration of the kind of {kinds[type(cal)]}"
+            )
+        kinds[type(cal)] = path
+        out[str(path)] = cal
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
         pacer = Pacer(args.rate_hz)
     except ValueError as exc:
         raise ParameterError(str(exc)) from None
+    calibrations = load_calibrations(args.calibration)
     if not 1.0 <= args.publish_hz <= args.rate_hz:
         raise ParameterError(f"--publish-hz {args.publish_hz} outside [1, rate {args.rate_hz}]")
     if args.zenoh_config is not None and not args.zenoh_config.is_file():
@@ -85,7 +116,9 @@ def run(args: argparse.Namespace) -> int:
             safety = dataclasses.replace(safety, **{name: value / 1e3})
     params = dataclasses.replace(NOMINAL, safety=safety)
     io: SimIO | DeviceIO = DeviceIO(session, args.id) if args.io == "device" else SimIO(params)
-    core = RobotCore(io, params, instrument=Instrument(args.instrument), rate_hz=args.rate_hz)
+    core = RobotCore(
+        io, params, instrument=Instrument(args.instrument), rate_hz=args.rate_hz, calibrations=calibrations
+    )
     node = RobotNode(core, args.id, session, pacer, publish_hz=args.publish_hz)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -93,6 +126,8 @@ def run(args: argparse.Namespace) -> int:
     loop = threading.Thread(target=pacer.run, args=(core.tick, stop), name="pneuma-control", daemon=True)
     loop.start()
     node.start()
+    for kind, source in core.calibrations.items():
+        print(f"pneuma robot {args.id}: {kind} from {source}", flush=True)
     print(
         f"pneuma robot {args.id}: ready ({io.kind} IO, {args.instrument}, {args.rate_hz:g} Hz, "
         f"zenoh on {args.listen or (DEFAULT_ENDPOINT if args.zenoh_config is None else args.zenoh_config)})",

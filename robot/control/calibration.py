@@ -16,11 +16,14 @@ import math
 from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
+from typing import Annotated, Literal
 
 import numpy as np
+from pneuma.robot.control.arm import YawInertiaModel
 from pneuma.robot.control.forceps import ForcepsController, ForcepsFriction
 from pneuma.robot.model.params import NOMINAL, RobotParams
 from pneuma.sim.sensors import SensorFrame
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 Step = Callable[[np.ndarray], SensorFrame]
 SLOW_RAD_S = 0.3
@@ -150,13 +153,62 @@ def save_friction(f: ForcepsFriction, path: Path) -> None:
     path.write_text(json.dumps({"kind": "forceps_friction", **asdict(f)}, indent=2) + "\n")
 
 
+_Finite = Annotated[float, Field(allow_inf_nan=False)]
+_NonNeg = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+_Ratio = Annotated[float, Field(ge=1.0, allow_inf_nan=False)]
+
+
+class _FrictionFile(BaseModel):
+    """A ``forceps_friction`` calibration file: eq. (4)'s C, D, mu and the breakaway ratios."""
+
+    model_config = ConfigDict(extra="forbid")
+    kind: Literal["forceps_friction"]
+    C_nm_s_per_rad: tuple[_NonNeg, _NonNeg, _NonNeg]
+    D_nm: tuple[_NonNeg, _NonNeg, _NonNeg]
+    mu_1: _NonNeg
+    static_ratio_1: tuple[_Ratio, _Ratio, _Ratio] = (1.0, 1.0, 1.0)
+
+
+class _InertiaFile(BaseModel):
+    """A ``yaw_inertia`` calibration file: eq. (26)'s seven parameters and the yaw's B."""
+
+    model_config = ConfigDict(extra="forbid")
+    kind: Literal["yaw_inertia"]
+    theta_kg_m2: tuple[_Finite, _Finite, _Finite, _Finite, _Finite, _Finite, _Finite]
+    B_nm_s_per_rad: _Finite
+
+
+_FILE: TypeAdapter[_FrictionFile | _InertiaFile] = TypeAdapter(
+    Annotated[_FrictionFile | _InertiaFile, Field(discriminator="kind")]
+)
+KINDS = ("forceps_friction", "yaw_inertia")
+
+
+def load_calibration(path: Path) -> ForcepsFriction | YawInertiaModel:
+    """Either calibration, by the file's ``kind``; a ValueError says what is wrong with the file."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read it ({exc.strerror})") from None
+    try:
+        doc = _FILE.validate_json(text)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        if first["type"] == "json_invalid":
+            raise ValueError(f"{path}: not JSON ({first['msg']})") from None
+        if first["type"] in ("union_tag_invalid", "union_tag_not_found", "model_attributes_type"):
+            raise ValueError(
+                f"{path}: not a calibration (its kind must be one of {', '.join(KINDS)})"
+            ) from None
+        where = ".".join(str(x) for x in first["loc"][1:])  # after the kind
+        raise ValueError(f"{path}: {where}: {first['msg']}") from None
+    if isinstance(doc, _FrictionFile):
+        return ForcepsFriction(doc.C_nm_s_per_rad, doc.D_nm, doc.mu_1, doc.static_ratio_1)
+    return YawInertiaModel(doc.theta_kg_m2, doc.B_nm_s_per_rad)
+
+
 def load_friction(path: Path) -> ForcepsFriction:
-    doc = json.loads(path.read_text())
-    if doc.get("kind") != "forceps_friction":
+    cal = load_calibration(path)
+    if not isinstance(cal, ForcepsFriction):
         raise ValueError(f"{path} is not a forceps friction calibration")
-    return ForcepsFriction(
-        tuple(doc["C_nm_s_per_rad"]),
-        tuple(doc["D_nm"]),
-        float(doc["mu_1"]),
-        tuple(doc.get("static_ratio_1", (1.0, 1.0, 1.0))),  # older files: eq. (4) alone
-    )
+    return cal

@@ -164,7 +164,9 @@ class ForcepsController:
         self.break_velocity = Differentiator(BREAK_FILTER_HZ, dt_s, 3)
         fp = params.pneumatics
         # volts reach the chambers' force through the spool's lag and the tube's transport delay
-        self._ff_delay = round((fp.forceps.tube.delay_s + 1.0 / (2 * math.pi * fp.valve.spool_natural_hz)) / dt_s)
+        self._ff_delay = round(
+            (fp.forceps.tube.delay_s + 1.0 / (2 * math.pi * fp.valve.spool_natural_hz)) / dt_s
+        )
         self._ff_line: deque[F64] = deque()
         self.phi_ref_prev: F64 | None = None
         self.estimate = ForcepsEstimate(np.zeros(3), fm.tip_force(np.zeros(2), np.zeros(2)), 0.0)
@@ -219,6 +221,7 @@ class ForcepsController:
             target = np.where(moving, np.sign(phi_ref_dot), 0.0)
             ref_dir = self.coulomb_direction + np.clip(target - self.coulomb_direction, -ramp, ramp)
             q1 = float(q[0])
+            level = self.friction.coulomb(np.ones(3), q1)  # eq. (4)'s D e^(2 mu |q1|) per joint
             # static friction (beyond eq. (4)): a joint the moving reference has left behind, and
             # that does not follow, is stuck; it is pushed by the breakaway level, static_ratio x
             # the Coulomb level, withdrawn as soon as it follows (seed 000 5 names static friction
@@ -228,20 +231,22 @@ class ForcepsController:
             brk_target = np.where(stuck, (np.asarray(self.friction.static_ratio_1) - 1.0) * target, 0.0)
             brk = self.breakaway + np.clip(brk_target - self.breakaway, -ramp, ramp)
             # both changes' force, made by the chambers' inverse: volts = force rate / rate per volt
-            change_nm = self.friction.coulomb(ref_dir + brk - self.coulomb_direction - self.breakaway, q1)
+            change_nm = level * (ref_dir + brk - self.coulomb_direction - self.breakaway)
             change_n = fm.cylinder_force_from_tau_phi(change_nm, self.p.forceps)  # eq. (3) inverted
             feedforward = change_n / (self.dt_s * self.force_rate_n_per_s_v)
             self.coulomb_direction = ref_dir
             self.breakaway = brk
             # the fed-forward push reaches the force PI's reference when the valve's volts reach
             # the chambers (spool and tube), so that the PI does not push it a second time
-            self._ff_line.append(self.friction.coulomb(ref_dir + brk, q1))
+            self._ff_line.append(level * (ref_dir + brk))
             fed = self._ff_line.popleft() if len(self._ff_line) > self._ff_delay else self._ff_line[0]
-            push = np.where(at_rest, self.friction.coulomb(error_dir, q1), fed)
-            tau_ref += self.friction.torque(phi_ref_dot, q1, np.inf) + push
+            at_rest_push = level * error_dir
+            tau_ref += np.asarray(self.friction.C_nm_s_per_rad) * phi_ref_dot + np.where(
+                at_rest, at_rest_push, fed
+            )
             # what static friction takes while the joint stands still: the at-rest push, or the
             # breakaway part of the push at a stuck reversal (the observer counts it as friction)
-            hold = np.where(at_rest, self.friction.coulomb(error_dir, q1), self.friction.coulomb(brk, q1))
+            hold = np.where(at_rest, at_rest_push, level * brk)
         self.feedforward_v = feedforward
         f_ref = fm.cylinder_force_from_tau_phi(tau_ref, self.p.forceps)  # eq. (3) inverted
         f = forceps_cylinder_force(p_gauge, self.p)

@@ -117,6 +117,18 @@ def _sweep_poses() -> list[tuple[float, float]]:
 HELD_OUT_EXTRA_DEG = ((-45.0, 30.0), (-30.0, 45.0), (-60.0, 20.0), (-70.0, 50.0))
 
 
+def estimate_yaw_inertia(plant: Plant, step_deg: float, progress: Progress) -> YawInertiaModel:
+    """Section 4.1 on ``plant``: fixed-gain q0 steps over the whole pose sweep, and eq. (26)'s
+    parameters fitted to the inertias their responses give (eq. (29)-(32))."""
+    step = math.radians(step_deg)
+    sweep = _sweep_poses()
+    poses = [_pose(*qq) for qq in sweep]
+    responses = _yaw_steps(plant, _fixed_gain_controller(plant), poses, step, progress)
+    measured = [inertia_from_response(fit_step(t, y, step), FIXED_KPP, FIXED_KPD) for t, y in responses]
+    rad = [(math.radians(a), math.radians(b)) for a, b in sweep]
+    return fit_inertia_model(rad, [m for m, _ in measured], [b for _, b in measured])
+
+
 def run_inertia(p: dict[str, float], progress: Progress) -> Outcome:
     """Fixed-gain steps over the sweep; fit Table 2 on every other pose; predict the rest."""
     plant = make_plant()

@@ -117,6 +117,7 @@ class RobotNode:
             default_rcm_m=_list(default_rcm(p)),
             servo_timeout_s=self.core.s.servo_timeout_s,
             urdf=build_urdf(p),
+            calibrations=dict(self.core.calibrations),
         )
 
     def _on_info(self, query: zenoh.Query) -> None:

@@ -10,13 +10,14 @@ from __future__ import annotations
 import math
 import threading
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from pneuma.robot.control.actuation import arm_drive_effort
-from pneuma.robot.control.arm import ArmController
-from pneuma.robot.control.forceps import ForcepsController
+from pneuma.robot.control.arm import ArmController, YawInertiaModel
+from pneuma.robot.control.forceps import ForcepsController, ForcepsFriction
 from pneuma.robot.control.grasper import MasterController, SlaveController
 from pneuma.robot.control.stability import beta_limit
 from pneuma.robot.model import arm as am
@@ -92,15 +93,30 @@ class RobotCore:
         params: RobotParams = NOMINAL,
         instrument: Instrument = Instrument.WRIST_FORCEPS,
         rate_hz: float = 1000.0,
+        calibrations: Mapping[str, ForcepsFriction | YawInertiaModel] | None = None,
     ) -> None:
+        """``calibrations``: source (a file's path) -> a calibration its controller loads in place
+        of the seeds' tables (the forceps friction of Table 1, the yaw inertia of Table 2)."""
         self.io = io
         self.p = params
         self.s = params.safety
         self.instrument = instrument
         self.dt_s = 1.0 / rate_hz
         self.lock = threading.RLock()
-        self.arm = ArmController(params, self.dt_s)
-        self.forceps = ForcepsController(params, self.dt_s)
+        friction, inertia = None, None
+        self.calibrations: dict[str, str] = {}
+        """Kind -> source of each calibration loaded."""
+        for source, cal in (calibrations or {}).items():
+            kind = "forceps_friction" if isinstance(cal, ForcepsFriction) else "yaw_inertia"
+            if kind in self.calibrations:
+                raise ValueError(f"two {kind} calibrations: {self.calibrations[kind]} and {source}")
+            self.calibrations[kind] = source
+            if isinstance(cal, ForcepsFriction):
+                friction = cal
+            else:
+                inertia = cal
+        self.arm = ArmController(params, self.dt_s, inertia=inertia)
+        self.forceps = ForcepsController(params, self.dt_s, friction=friction)
         self.slave = SlaveController(params, self.dt_s)
         self.master = MasterController(params, self.dt_s)
         self.beta_max = beta_limit(params)

@@ -14,6 +14,7 @@ import urllib.error
 import urllib.request
 from collections import deque
 from dataclasses import dataclass
+from pathlib import Path
 
 CONSOLE_SERVO_TIMEOUT_MS = 500.0
 """The robot's pivot-stream watchdog under a console: the stream crosses the console process, which
@@ -38,6 +39,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="where the robot listens and the console connects (default tcp/127.0.0.1:7447)",
     )
     p.add_argument("--instrument", choices=["wrist-forceps", "grasper"], default="wrist-forceps")
+    p.add_argument(
+        "--calibration",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="FILE",
+        help="a `pneuma calibrate` file the robot's controllers load (repeatable, one per kind)",
+    )
 
 
 class Child:
@@ -214,7 +223,11 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    stack = start_stack(args.port, args.host, args.id, args.zenoh_listen, args.instrument)
+    from pneuma.robot.cli.robot_cmd import load_calibrations
+
+    load_calibrations(args.calibration)  # a bad file is refused before anything starts
+    robot_args = [a for path in args.calibration for a in ("--calibration", str(path.resolve()))]
+    stack = start_stack(args.port, args.host, args.id, args.zenoh_listen, args.instrument, robot_args)
     try:
         print(f"operator: {stack.operator_url}", flush=True)
         print(f"monitor: {stack.monitor_url}", flush=True)

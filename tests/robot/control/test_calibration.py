@@ -67,7 +67,9 @@ def test_an_older_friction_file_loads_as_eq4_alone(tmp_path) -> None:
     """A calibration saved before the breakaway was identified has no static ratio: eq. (4) alone."""
     path = tmp_path / "friction.json"
     path.write_text(
-        json.dumps({"kind": "forceps_friction", "C_nm_s_per_rad": [1e-3] * 3, "D_nm": [5e-3] * 3, "mu_1": 0.25})
+        json.dumps(
+            {"kind": "forceps_friction", "C_nm_s_per_rad": [1e-3] * 3, "D_nm": [5e-3] * 3, "mu_1": 0.25}
+        )
     )
     f = load_friction(path)
     assert f.static_ratio_1 == (1.0, 1.0, 1.0)

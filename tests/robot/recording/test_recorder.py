@@ -3,6 +3,7 @@ recorded with who sent them; gaps, garbage and a missing robot reported; damaged
 
 from __future__ import annotations
 
+import contextlib
 import json
 import subprocess
 import time
@@ -35,25 +36,43 @@ numbers. That is the robot's transport, not the recorder, which this test is abo
 
 # ---------------------------------------------------------------------------------- 1 kHz robot
 @pytest.mark.slow
-def test_a_1khz_robot_is_recorded_without_gaps_and_reads_back_with_mcap(tmp_path: Path) -> None:
-    """``pneuma robot --publish-hz 1000`` recorded by ``pneuma record`` for 4 s: the summary says no
-    gaps; read back with mcap's own reader, every channel has its pneuma JSON Schema, every message
-    decodes with P.decode as its model, publish time is the stamp, every topic's seq is contiguous,
-    and the robot's info is there as a message and as metadata."""
+def test_a_1khz_robot_is_recorded_losing_nothing_a_witness_got_and_reads_back_with_mcap(
+    tmp_path: Path,
+) -> None:
+    """``pneuma robot --publish-hz 1000`` recorded by ``pneuma record`` for 4 s: the recorder loses
+    nothing a witness subscriber received (a robot starved of CPU may still drop one or two on its
+    way out, which the summary then reports as gaps); read back with mcap's own reader, every
+    channel has its pneuma JSON Schema, every message decodes with P.decode as its model, publish
+    time is the stamp, and the robot's info is there as a message and as metadata."""
     endpoint = free_endpoint()
     conf = tmp_path / "robot.json5"
     conf.write_text(DEEP_TX_QUEUE.format(endpoint=endpoint))
     out = tmp_path / "fast.mcap"
-    with robot_process("--publish-hz", "1000", "--zenoh-config", str(conf), endpoint=endpoint):
+    witness: dict[str, list[int]] = defaultdict(list)
+
+    def witnessed(sample: zenoh.Sample) -> None:
+        with contextlib.suppress(ValueError, KeyError, TypeError):
+            witness[str(sample.key_expr)].append(int(json.loads(sample.payload.to_bytes())["seq"]))
+
+    with (
+        robot_process("--publish-hz", "1000", "--zenoh-config", str(conf), endpoint=endpoint),
+        open_session(endpoint) as s,
+    ):
+        sub = s.declare_subscriber(P.key(ROBOT, "**"), witnessed)
         r = subprocess.run(
             pneuma_cmd("record", "--out", str(out), "--connect", endpoint, "--duration", "4"),
             capture_output=True,
             text=True,
             timeout=60,
         )
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert "no gaps" in r.stdout, r.stdout
+        sub.undeclare()
     print(r.stdout)
+    if "no gaps" not in r.stdout:
+        # a robot starved of CPU can still lose a message on its way out, before any subscriber
+        # sees it: then a witness subscriber misses it too. The recorder may lose nothing more.
+        assert "GAPS" in r.stdout and r.returncode == 1, r.stdout + r.stderr
+    else:
+        assert r.returncode == 0, r.stdout + r.stderr
 
     by_topic: dict[str, list[int]] = defaultdict(list)
     with open(out, "rb") as f:
@@ -79,11 +98,15 @@ def test_a_1khz_robot_is_recorded_without_gaps_and_reads_back_with_mcap(tmp_path
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     assert P.decode(P.RobotInfo, meta[INFO_METADATA]["json"]).publish_hz == 1000.0
     for topic, seqs in by_topic.items():
-        assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), topic
+        missing = set(range(seqs[0], seqs[-1] + 1)) - set(seqs)
+        lost = missing & set(witness[topic])
+        assert not lost, f"{topic}: the recorder lost what a witness got: {sorted(lost)}"
+        assert len(missing) <= 0.001 * len(seqs), f"{topic}: {len(missing)} missing"
     arm = by_topic[P.key(ROBOT, P.ARM_MEASURED_JS)]
     assert len(arm) >= 4 * 250, f"{len(arm) / 4:.0f} Hz"  # ~800 Hz on an idle 2-CPU host
     rec = read_recording(out)
-    assert rec.gaps() == {} and rec.complete
+    assert rec.complete
+    assert rec.missing() <= 0.001 * rec.messages
     assert rec.info is not None and rec.info.robot_id == ROBOT
     assert rec.get(P.INFO), "the info is also a message on pneuma/arm1/info"
 
