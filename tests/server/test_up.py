@@ -6,6 +6,7 @@ stops it with SIGINT, as Ctrl-C does, and checks that both children went with it
 
 from __future__ import annotations
 
+import json
 import os
 import queue
 import signal
@@ -76,11 +77,27 @@ class Up:
     def tail(self) -> str:
         return "\n".join(self.stderr[-25:])
 
+    def wait_urls(self, deadline: float) -> None:
+        """Until it has printed its operator and monitor URLs (a monotonic deadline)."""
+        while len(self.urls) < 2:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                pytest.fail(f"pneuma up printed {self.stdout} in time\n{self.tail()}")
+            try:
+                line = self.out.get(timeout=left)
+            except queue.Empty:
+                continue
+            if line is None:
+                pytest.fail(f"pneuma up exited ({self.proc.wait()}) before its URLs\n{self.tail()}")
+            key, _, url = line.partition(": ")
+            assert key in ("operator", "monitor") and url.startswith("http://"), line
+            self.urls[key] = url
 
-def start_up(home: Path, port: int, zport: int) -> Up:
+
+def start_up(home: Path, port: int, zport: int, *extra: str) -> Up:
     env = dict(os.environ, PNEUMA_HOME=str(home), PYTHONUNBUFFERED="1")
     zenoh = f"tcp/127.0.0.1:{zport}"
-    argv = [*UP, "--port", str(port), "--zenoh-listen", zenoh]
+    argv = [*UP, "--port", str(port), "--zenoh-listen", zenoh, *extra]
     proc = subprocess.Popen(
         argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True
     )
@@ -160,20 +177,7 @@ def up() -> Iterator[Up]:
         t0 = time.monotonic()
         u = start_up(Path(d), free_port(), free_port())
         try:
-            deadline = t0 + READY_LIMIT_S
-            while len(u.urls) < 2:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    pytest.fail(f"pneuma up printed {u.stdout} within {READY_LIMIT_S} s\n{u.tail()}")
-                try:
-                    line = u.out.get(timeout=left)
-                except queue.Empty:
-                    continue
-                if line is None:
-                    pytest.fail(f"pneuma up exited ({u.proc.wait()}) before its URLs\n{u.tail()}")
-                key, _, url = line.partition(": ")
-                assert key in ("operator", "monitor") and url.startswith("http://"), line
-                u.urls[key] = url
+            u.wait_urls(t0 + READY_LIMIT_S)
             u.ready_s = time.monotonic() - t0
             print(f"\npneuma up: both URLs printed {u.ready_s:.2f} s after the start")
             yield u
@@ -227,6 +231,42 @@ def test_up_refuses_a_busy_port(which: str, tmp_path: Path) -> None:
     assert "not free" in message, message
     assert u.stdout == [], "no URLs for a stack that did not start"
     assert processes_mentioning(f"127.0.0.1:{zport}") == {}
+
+
+def test_up_refuses_a_bad_calibration_before_starting_anything(tmp_path: Path) -> None:
+    bad = tmp_path / "friction.json"
+    bad.write_text('{"kind": "forceps_friction", "D_nm": [0.005, 0.005, 0.005]}')
+    zport = free_port()
+    u = start_up(tmp_path, free_port(), zport, "--calibration", str(bad))
+    try:
+        rc = u.proc.wait(READY_LIMIT_S)
+    finally:
+        stop(u.proc)
+    u.finish()
+    message = "\n".join(u.stderr + u.stdout)
+    assert rc == 1, message
+    assert "C_nm_s_per_rad" in message and "Traceback" not in message, message
+    assert u.stdout == [] and processes_mentioning(f"127.0.0.1:{zport}") == {}
+
+
+def test_up_hands_a_calibration_to_its_robot(tmp_path: Path) -> None:
+    """`pneuma up --calibration F`: the console's robot runs on it, as its info says."""
+    from pneuma.robot.control.calibration import save_friction
+    from pneuma.robot.control.forceps import ForcepsFriction
+
+    cal = tmp_path / "friction.json"
+    save_friction(ForcepsFriction((2e-3, 1e-3, 1e-3), (9e-3, 5e-3, 5e-3), 0.22, (1.25, 1.4, 1.4)), cal)
+    port = free_port()
+    u = start_up(tmp_path, port, free_port(), "--calibration", str(cal))
+    try:
+        u.wait_urls(time.monotonic() + READY_LIMIT_S)
+        op = token_of(u.urls["operator"])
+        status, body = get(f"http://127.0.0.1:{port}/api/robots/arm1/info", token=op)
+        assert status == 200, body[:300]
+        assert json.loads(body)["calibrations"] == {"forceps_friction": str(cal.resolve())}
+    finally:
+        stop(u.proc)
+        u.finish()
 
 
 def test_up_sigint_stops_both_children(up: Up) -> None:
