@@ -70,8 +70,9 @@ def load_calibrations(paths: list[Path]) -> dict[str, Any]:
         except ValueError as exc:
             raise ParameterError(f"--calibration {exc}") from None
         if type(cal) in kinds:
+            kind = "forceps friction" if type(cal).__name__ == "ForcepsFriction" else "yaw inertia"
             raise ParameterError(
-                f"--calibration {path}: a second calibration of the kind of {kinds[type(cal)]}"
+                f"--calibration {path}: a second {kind} calibration (the first: {kinds[type(cal)]}); give one"
             )
         kinds[type(cal)] = path
         out[str(path)] = cal

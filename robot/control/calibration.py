@@ -20,10 +20,10 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pneuma.robot.control.arm import YawInertiaModel
-from pneuma.robot.control.forceps import ForcepsController, ForcepsFriction
+from pneuma.robot.control.forceps import MAX_STATIC_RATIO, ForcepsController, ForcepsFriction
 from pneuma.robot.model.params import NOMINAL, RobotParams
 from pneuma.sim.sensors import SensorFrame
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
 Step = Callable[[np.ndarray], SensorFrame]
 SLOW_RAD_S = 0.3
@@ -139,7 +139,8 @@ def identify_forceps_friction(
     for j in range(3):
         frame, C[j], D[j], static = _fit_joint(step, frame, ctrl, j, np.zeros(3))
         if D[j] > 0 and math.isfinite(static):
-            S[j] = max(static / D[j], 1.0)  # a breakaway below the Coulomb level is noise: none
+            # a breakaway below the Coulomb level is noise (none); above the bound, not friction
+            S[j] = min(max(static / D[j], 1.0), MAX_STATIC_RATIO)
     # Capstan factor: the fingers' Coulomb level with q1 bent, exp(2 mu |q1|) (eq. (4)).
     _, tau, vel = _sweep(step, frame, ctrl, 1, SLOW_RAD_S, np.array([CAPSTAN_Q1_RAD, 0.0, 0.0]))
     v = np.array(vel)
@@ -153,9 +154,21 @@ def save_friction(f: ForcepsFriction, path: Path) -> None:
     path.write_text(json.dumps({"kind": "forceps_friction", **asdict(f)}, indent=2) + "\n")
 
 
-_Finite = Annotated[float, Field(allow_inf_nan=False)]
-_NonNeg = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-_Ratio = Annotated[float, Field(ge=1.0, allow_inf_nan=False)]
+# What a calibration may say and still be friction or inertia, not a broken file. C and D: 10 and
+# 5 x the largest identified or tabled (the seals' drag puts C about 1.1 mN m s/rad; Table 1's D
+# is 9 and 5 mN m); mu: e^(2 mu |q1|) at most 6.6 at 90 deg; the breakaway: MAX_STATIC_RATIO.
+_C = Annotated[float, Field(ge=0.0, le=0.02, strict=True, allow_inf_nan=False)]
+_D = Annotated[float, Field(ge=0.0, le=0.05, strict=True, allow_inf_nan=False)]
+_MU = Annotated[float, Field(ge=0.0, le=0.6, strict=True, allow_inf_nan=False)]
+_RATIO = Annotated[float, Field(ge=1.0, le=MAX_STATIC_RATIO, strict=True, allow_inf_nan=False)]
+_THETA = Annotated[float, Field(ge=-10.0, le=10.0, strict=True, allow_inf_nan=False)]
+"""kg m^2: Table 2's are below 0.1; a fit's may be negative."""
+_B = Annotated[float, Field(ge=0.0, le=5.0, strict=True, allow_inf_nan=False)]
+"""N m s/rad: Table 2 gives 0.17."""
+_THREE = Field(min_length=3, max_length=3)
+INERTIA_RANGE_KG_M2 = (1e-3, 2.0)
+"""The yaw inertia a fitted eq. (26) may predict anywhere in the J1 and J2 ranges (Table 2 gives
+26-174 g m^2): outside it, the variable gain of eq. (27) would be wrong, or positive feedback."""
 
 
 class _FrictionFile(BaseModel):
@@ -163,10 +176,10 @@ class _FrictionFile(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     kind: Literal["forceps_friction"]
-    C_nm_s_per_rad: tuple[_NonNeg, _NonNeg, _NonNeg]
-    D_nm: tuple[_NonNeg, _NonNeg, _NonNeg]
-    mu_1: _NonNeg
-    static_ratio_1: tuple[_Ratio, _Ratio, _Ratio] = (1.0, 1.0, 1.0)
+    C_nm_s_per_rad: Annotated[list[_C], _THREE]
+    D_nm: Annotated[list[_D], _THREE]
+    mu_1: _MU
+    static_ratio_1: Annotated[list[_RATIO], _THREE] = [1.0, 1.0, 1.0]
 
 
 class _InertiaFile(BaseModel):
@@ -174,37 +187,63 @@ class _InertiaFile(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     kind: Literal["yaw_inertia"]
-    theta_kg_m2: tuple[_Finite, _Finite, _Finite, _Finite, _Finite, _Finite, _Finite]
-    B_nm_s_per_rad: _Finite
+    theta_kg_m2: Annotated[list[_THETA], Field(min_length=7, max_length=7)]
+    B_nm_s_per_rad: _B
+
+    @model_validator(mode="after")
+    def _inertia_in_range(self) -> _InertiaFile:
+        lim = NOMINAL.arm.limits
+        model = YawInertiaModel(tuple(self.theta_kg_m2), self.B_nm_s_per_rad)
+        lo, hi = INERTIA_RANGE_KG_M2
+        for q1 in np.linspace(lim.q_min_rad[1], lim.q_max_rad[1], 13):
+            for q2 in np.linspace(lim.q_min_rad[2], lim.q_max_rad[2], 13):
+                i = model.inertia(float(q1), float(q2))
+                if not lo <= i <= hi:
+                    raise ValueError(
+                        f"it predicts a yaw inertia of {i:.4g} kg m^2 at q1 {math.degrees(q1):.0f}, "
+                        f"q2 {math.degrees(q2):.0f} deg, outside [{lo:g}, {hi:g}]"
+                    )
+        return self
 
 
 _FILE: TypeAdapter[_FrictionFile | _InertiaFile] = TypeAdapter(
     Annotated[_FrictionFile | _InertiaFile, Field(discriminator="kind")]
 )
 KINDS = ("forceps_friction", "yaw_inertia")
+_NOT_A_CALIBRATION = {"union_tag_invalid", "union_tag_not_found", "model_attributes_type", "dict_type"}
 
 
 def load_calibration(path: Path) -> ForcepsFriction | YawInertiaModel:
-    """Either calibration, by the file's ``kind``; a ValueError says what is wrong with the file."""
+    """Either calibration, by the file's ``kind``; a ValueError says what is wrong with the file
+    (every problem found, each with the field and the valid range)."""
     try:
-        text = path.read_text()
+        raw = path.read_bytes()
     except OSError as exc:
         raise ValueError(f"{path}: cannot read it ({exc.strerror})") from None
     try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not UTF-8 text (a calibration is a JSON file)") from None
+    try:
         doc = _FILE.validate_json(text)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        if first["type"] == "json_invalid":
-            raise ValueError(f"{path}: not JSON ({first['msg']})") from None
-        if first["type"] in ("union_tag_invalid", "union_tag_not_found", "model_attributes_type"):
+        errors = exc.errors()
+        if errors[0]["type"] == "json_invalid":
+            raise ValueError(f"{path}: not JSON ({errors[0]['msg']})") from None
+        if errors[0]["type"] in _NOT_A_CALIBRATION:
             raise ValueError(
-                f"{path}: not a calibration (its kind must be one of {', '.join(KINDS)})"
+                f"{path}: not a calibration (a JSON object whose kind is one of {', '.join(KINDS)})"
             ) from None
-        where = ".".join(str(x) for x in first["loc"][1:])  # after the kind
-        raise ValueError(f"{path}: {where}: {first['msg']}") from None
+        problems = []
+        for e in errors:
+            where = ".".join(str(x) for x in e["loc"][1:])  # after the kind
+            msg = e["msg"].removeprefix("Value error, ")
+            problems.append(f"{where}: {msg}" if where else msg)
+        raise ValueError(f"{path}: " + "; ".join(problems)) from None
     if isinstance(doc, _FrictionFile):
-        return ForcepsFriction(doc.C_nm_s_per_rad, doc.D_nm, doc.mu_1, doc.static_ratio_1)
-    return YawInertiaModel(doc.theta_kg_m2, doc.B_nm_s_per_rad)
+        c, d, r = doc.C_nm_s_per_rad, doc.D_nm, doc.static_ratio_1
+        return ForcepsFriction((c[0], c[1], c[2]), (d[0], d[1], d[2]), doc.mu_1, (r[0], r[1], r[2]))
+    return YawInertiaModel(tuple(doc.theta_kg_m2), doc.B_nm_s_per_rad)
 
 
 def load_friction(path: Path) -> ForcepsFriction:

@@ -52,6 +52,14 @@ BREAK_FOLLOW_RAD_S = 1.0
 below this, a third of the 4.1 sinusoids' peak speed."""
 BREAK_FILTER_HZ = 20.0
 """Filter of the differentiated potentiometers that watches for a stuck joint."""
+BREAK_MOVING_S = 0.01
+"""The reference must have moved one way this long before a joint counts as left behind."""
+BREAK_MAX_S = 0.15
+"""The longest breakaway push; a joint that has not followed by then (held in contact) is not
+pushed again until it follows or the reference turns. A reversal's joint breaks free in 20-40 ms."""
+MAX_STATIC_RATIO = 2.0
+"""The most breakaway over Coulomb friction the controller acts on (seals give 1.1-1.5; a value
+above this is a bad calibration, not friction)."""
 
 
 def chamber_force_rate(params: RobotParams = NOMINAL) -> float:
@@ -94,17 +102,15 @@ class ForcepsFriction:
     D_nm: tuple[float, float, float]
     mu_1: float
     static_ratio_1: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    """Breakaway over Coulomb friction per joint (beyond eq. (4), which has none): 1 is eq. (4) alone."""
+    """Breakaway over Coulomb friction per joint (beyond eq. (4), which has none): 1 is eq. (4)
+    alone, no breakaway push. Identified on the instrument, never guessed."""
 
     @staticmethod
     def table1(params: RobotParams = NOMINAL) -> ForcepsFriction:
-        """Table 1's C, D and mu, with the nominal breakaway ratio of the model's seals."""
+        """Table 1's C, D and mu; Table 1 has no static friction, so no breakaway push."""
         f = params.forceps
         return ForcepsFriction(
-            (f.C1_nm_s_per_rad, f.Cg_nm_s_per_rad, f.Cg_nm_s_per_rad),
-            (f.D1_nm, f.Dg_nm, f.Dg_nm),
-            f.mu_1,
-            (params.dynamics.forceps.static_ratio_1,) * 3,
+            (f.C1_nm_s_per_rad, f.Cg_nm_s_per_rad, f.Cg_nm_s_per_rad), (f.D1_nm, f.Dg_nm, f.Dg_nm), f.mu_1
         )
 
     def coulomb(self, direction: F64, q1_rad: float) -> F64:
@@ -167,7 +173,15 @@ class ForcepsController:
         self._ff_delay = round(
             (fp.forceps.tube.delay_s + 1.0 / (2 * math.pi * fp.valve.spool_natural_hz)) / dt_s
         )
-        self._ff_line: deque[F64] = deque()
+        self._ff_line: deque[F64] = deque(np.zeros(3) for _ in range(self._ff_delay))
+        self._excess = (
+            np.clip(np.asarray(self.friction.static_ratio_1, dtype=float), 1.0, MAX_STATIC_RATIO) - 1.0
+        )
+        """The breakaway push's level over the Coulomb level, per joint (bounded, whatever a file says)."""
+        self._break_way = np.zeros(3)
+        self._way_s = np.zeros(3)
+        self._stuck_s = np.zeros(3)
+        self._spent = np.zeros(3, dtype=bool)
         self.phi_ref_prev: F64 | None = None
         self.estimate = ForcepsEstimate(np.zeros(3), fm.tip_force(np.zeros(2), np.zeros(2)), 0.0)
 
@@ -182,7 +196,11 @@ class ForcepsController:
         self.feedforward_v = np.zeros(3)
         self.breakaway = np.zeros(3)
         self.break_velocity.reset()
-        self._ff_line.clear()
+        self._ff_line = deque(np.zeros(3) for _ in range(self._ff_delay))
+        self._break_way = np.zeros(3)
+        self._way_s = np.zeros(3)
+        self._stuck_s = np.zeros(3)
+        self._spent = np.zeros(3, dtype=bool)
 
     def measured_torque(self, p_gauge: F64) -> F64:
         """Driving torques tau_phi of the mechanical joints from the pressures, eq. (3)."""
@@ -227,8 +245,20 @@ class ForcepsController:
             # the Coulomb level, withdrawn as soon as it follows (seed 000 5 names static friction
             # as what limits both tracking and the estimate)
             follow = self.break_velocity(phi) * target
-            stuck = moving & ((phi_ref - phi) * target > BREAK_BEHIND_RAD) & (follow < BREAK_FOLLOW_RAD_S)
-            brk_target = np.where(stuck, (np.asarray(self.friction.static_ratio_1) - 1.0) * target, 0.0)
+            # the reference must have gone one way for BREAK_MOVING_S (not a tremor of the setpoint)
+            same_way = (target != 0.0) & (target == self._break_way)
+            self._way_s = np.where(same_way, self._way_s + self.dt_s, 0.0)
+            self._break_way = target
+            following = follow >= BREAK_FOLLOW_RAD_S
+            behind = (phi_ref - phi) * target > BREAK_BEHIND_RAD
+            stuck = (self._way_s >= BREAK_MOVING_S) & behind & ~following
+            # one spell of at most BREAK_MAX_S until the joint follows or the reference turns: a jaw
+            # held in contact is not pushed on and on
+            self._stuck_s = np.where(stuck, self._stuck_s + self.dt_s, 0.0)
+            spent = self._spent | (self._stuck_s > BREAK_MAX_S)
+            self._spent = np.where(following | ~same_way, False, spent)
+            stuck &= ~self._spent
+            brk_target = np.where(stuck, self._excess * target, 0.0)
             brk = self.breakaway + np.clip(brk_target - self.breakaway, -ramp, ramp)
             # both changes' force, made by the chambers' inverse: volts = force rate / rate per volt
             change_nm = level * (ref_dir + brk - self.coulomb_direction - self.breakaway)
@@ -239,7 +269,7 @@ class ForcepsController:
             # the fed-forward push reaches the force PI's reference when the valve's volts reach
             # the chambers (spool and tube), so that the PI does not push it a second time
             self._ff_line.append(level * (ref_dir + brk))
-            fed = self._ff_line.popleft() if len(self._ff_line) > self._ff_delay else self._ff_line[0]
+            fed = self._ff_line.popleft()
             at_rest_push = level * error_dir
             tau_ref += np.asarray(self.friction.C_nm_s_per_rad) * phi_ref_dot + np.where(
                 at_rest, at_rest_push, fed

@@ -117,7 +117,9 @@ def run_steps(p: dict[str, float], progress: Progress) -> Outcome:
 
 
 def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
-    """Press on the jig with a sinusoid and compare the observer with the jig's sensor (4.2)."""
+    """Press on the jig with a sinusoid and compare the observer with the jig's sensor (4.2). The
+    reference starts at full speed from rest: its first second is the start-up, whose largest
+    error is reported apart (``startup_max_error_n``), as forceps-tracking leaves it unscored."""
     if axis == "grasp":
         env = Environment(grasp_jig=GraspJig(enabled=True))
     else:
@@ -147,6 +149,8 @@ def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
         u[6:9] = ctrl.step(f.forceps_pot_m, f.pressure_gauge_pa, ref(t))
         return u
 
+    startup: list[float] = []
+
     def record(t: float, f: SensorFrame) -> None:
         if t <= SETTLE_S:
             return
@@ -161,8 +165,11 @@ def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
             est.append(float(e.tip.force_n[k]) if e.tip.valid[k] else 0.0)
             true.append(float(tr.jig_force_n[k]))
         t_log.append(t)
+        if t <= SETTLE_S + START_S:  # the start-up, scored apart (as forceps-tracking does)
+            startup.append(abs(est.pop() - true.pop()))
+            t_log.pop()
 
-    duration = p["periods"] / p["freq_hz"]
+    duration = START_S + p["periods"] / p["freq_hz"]  # the periods scored follow the start-up
     run_loop(plant, SETTLE_S + duration, control, record, progress)
     est_a, true_a = np.array(est), np.array(true)
     err = np.abs(est_a - true_a)
@@ -173,6 +180,7 @@ def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
             "mean_error_n": float(err.mean()),
             "max_force_n": max_force,
             "error_ratio": float(err.max() / max_force) if max_force > 0 else math.inf,
+            "startup_max_error_n": max(startup),
         },
         series={"t_s": t_log, "estimated_n": est, "true_n": true},
     )
@@ -200,7 +208,7 @@ def _force_params(freq: float) -> dict[str, Param]:
         "identify": IDENTIFY,
         "amplitude_deg": Param(30.0, 5.0, 60.0, "deg", "sinusoid amplitude"),
         "freq_hz": Param(freq, 0.05, 2.0, "Hz", "sinusoid frequency"),
-        "periods": Param(2.0, 0.5, 20.0, "1", "how many periods to run"),
+        "periods": Param(2.0, 0.5, 20.0, "1", "how many periods to score, after the 1 s start-up"),
     }
 
 
@@ -241,7 +249,7 @@ EXPERIMENTS = [
         params=_force_params(0.2),
         paper={"max_error_n": 0.48, "mean_error_n": 0.16, "error_ratio": 0.2},
         run=run_force_z,
-        fast={"periods": 1.0, "identify": 0},
+        fast={"periods": 1.0},
     ),
     Experiment(
         name="force-y",
@@ -250,7 +258,7 @@ EXPERIMENTS = [
         params=_force_params(0.3),
         paper={"max_error_n": 1.0, "mean_error_n": 0.40, "error_ratio": 0.2},
         run=run_force_y,
-        fast={"periods": 1.0, "identify": 0},
+        fast={"periods": 1.0},
     ),
     Experiment(
         name="force-grasp",
@@ -259,6 +267,6 @@ EXPERIMENTS = [
         params=_force_params(0.3),
         paper={"max_error_n": 0.60, "mean_error_n": 0.17, "error_ratio": 0.2},
         run=run_force_grasp,
-        fast={"periods": 1.0, "identify": 0},
+        fast={"periods": 1.0},
     ),
 ]

@@ -95,14 +95,18 @@ def test_yaw_inertia_estimate_predicts_the_simulated_arms_inertia(pneuma, tmp_pa
 
 def test_a_bad_calibration_file_is_refused_with_what_is_wrong(pneuma, tmp_path) -> None:
     bad = tmp_path / "bad.json"
-    bad.write_text('{"kind": "forceps_friction", "C_nm_s_per_rad": [0, 0, 0], "D_nm": [1, 1], "mu_1": 0.2}')
+    bad.write_text(
+        '{"kind": "forceps_friction", "C_nm_s_per_rad": [0, 0, 0], "D_nm": [0.005, 0.005], "mu_1": 0.2}'
+    )
     r = pneuma("robot", "--calibration", str(bad))
     assert r.returncode == 1
-    assert "D_nm" in r.stderr and "Traceback" not in r.stderr
+    assert "D_nm: List should have at least 3 items" in r.stderr and "Traceback" not in r.stderr
     other = tmp_path / "other.json"
     other.write_text('{"kind": "camera"}')
     r = pneuma("robot", "--calibration", str(other))
-    assert r.returncode == 1 and "forceps_friction, yaw_inertia" in r.stderr
+    assert (
+        r.returncode == 1 and "not a calibration" in r.stderr and "forceps_friction, yaw_inertia" in r.stderr
+    )
     r = pneuma("robot", "--calibration", str(tmp_path / "missing.json"))
     assert r.returncode == 1 and "cannot read" in r.stderr
     r = pneuma("calibrate", "forceps-friction", "--out", str(tmp_path))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ from pneuma.robot.control.calibration import (
     BREAK_DETECT_RAD,
     _breakaways,
     identify_forceps_friction,
+    load_calibration,
     load_friction,
     save_friction,
 )
@@ -74,3 +76,57 @@ def test_an_older_friction_file_loads_as_eq4_alone(tmp_path) -> None:
     f = load_friction(path)
     assert f.static_ratio_1 == (1.0, 1.0, 1.0)
     assert math.isclose(f.mu_1, 0.25)
+
+
+@pytest.mark.parametrize(
+    ("body", "says"),
+    [
+        (
+            '"C_nm_s_per_rad": [0.002, 0.001, 0.001], "D_nm": [0.009, 0.005], "mu_1": 0.2',
+            "D_nm: List should have at least 3",
+        ),
+        (
+            '"C_nm_s_per_rad": [0.002, 0.001, 0.001], "D_nm": [0.009, 0.005, 0.005], "mu_1": 50',
+            "mu_1: Input should be less than or equal to 0.6",
+        ),
+        (
+            '"C_nm_s_per_rad": [0.002, 0.001, 0.001], "D_nm": [0.009, 0.005, 0.005], "mu_1": "0.2"',
+            "mu_1: Input should be a valid number",
+        ),
+        (
+            '"C_nm_s_per_rad": [0.002, 0.001, 0.001], "D_nm": [0.009, 0.005, 0.005], "mu_1": 0.2, '
+            '"static_ratio_1": [1000, 1, 1]',
+            "static_ratio_1.0: Input should be less than or equal to 2",
+        ),
+    ],
+)
+def test_a_friction_file_out_of_its_physical_range_is_refused_with_the_field(
+    tmp_path, body: str, says: str
+) -> None:
+    path = tmp_path / "friction.json"
+    path.write_text('{"kind": "forceps_friction", ' + body + "}")
+    with pytest.raises(ValueError, match=re.escape(says)):
+        load_calibration(path)
+
+
+def test_a_yaw_inertia_file_that_predicts_a_negative_inertia_is_refused(tmp_path) -> None:
+    """Eq. (27) on a negative inertia would be positive feedback on J0."""
+    path = tmp_path / "yaw.json"
+    path.write_text(json.dumps({"kind": "yaw_inertia", "theta_kg_m2": [-0.1] * 7, "B_nm_s_per_rad": 0.1}))
+    with pytest.raises(ValueError, match="predicts a yaw inertia of -"):
+        load_calibration(path)
+
+
+def test_files_that_are_not_calibrations_say_so(tmp_path) -> None:
+    path = tmp_path / "x.json"
+    for content in (b"[]", b'"x"', b'{"kind": "camera"}'):
+        path.write_bytes(content)
+        with pytest.raises(ValueError, match="not a calibration"):
+            load_calibration(path)
+    path.write_bytes(b"\xff\xfe{")
+    with pytest.raises(ValueError, match="not UTF-8"):
+        load_calibration(path)
+    good = ForcepsFriction((2e-3, 1e-3, 1e-3), (9e-3, 5e-3, 5e-3), 0.21, (1.2, 1.4, 1.4))
+    save_friction(good, path)
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())  # a byte-order mark from an editor
+    assert load_calibration(path) == good

@@ -115,32 +115,43 @@ def test_fingers_force_crosses_the_friction_band_promptly_at_a_reversal() -> Non
     assert math.degrees(max(e for t, e in zip(t_log, e_log, strict=True) if t > 1.5)) < 2.0
 
 
-def _stuck_then_free(ratio: float) -> tuple[np.ndarray, np.ndarray, ForcepsController]:
-    """A finger whose potentiometer reads still while the q2 reference ramps away for 150 ms, then
-    follows the reference exactly: the breakaway push and the feedforward volts per tick."""
-    ctrl = ForcepsController(friction=replace(ForcepsFriction.table1(), static_ratio_1=(ratio,) * 3))
+def _drive(ctrl: ForcepsController, q_ref_of, q_joint_of, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Step ``ctrl`` ``n`` ticks with the finger angles ``q_joint_of(t)`` read back exactly and the
+    reference ``q_ref_of(t)``: the breakaway push and the feedforward volts of finger L per tick."""
     p_gauge = np.full((11, 2), 250e3)
-    speed = 1.0  # rad/s of q2: both fingers' phi move at it
     brk, volts = [], []
-    for k in range(300):
+    for k in range(n):
         t = k * 1e-3
-        q_ref = np.array([0.0, speed * t, 0.0])
-        q_joint = np.array([0.0, 0.0 if t < 0.15 else q_ref[1], 0.0])
-        pot = fm.phi_from_q(q_joint) / ctrl.Jx
-        ctrl.step(pot, p_gauge, q_ref)
+        ctrl.step(fm.phi_from_q(q_joint_of(t)) / ctrl.Jx, p_gauge, q_ref_of(t))
         brk.append(ctrl.breakaway[1])
         volts.append(ctrl.feedforward_v[1])
-    return np.array(brk), np.array(volts), ctrl
+    return np.array(brk), np.array(volts)
+
+
+def _with_ratio(ratio: float) -> ForcepsController:
+    return ForcepsController(friction=replace(ForcepsFriction.table1(), static_ratio_1=(ratio,) * 3))
+
+
+def _ramp(t: float) -> np.ndarray:
+    return np.array([0.0, 1.0 * t, 0.0])  # q2 at 1 rad/s: both fingers' phi move at it
+
+
+def _stuck_then_free(ratio: float) -> tuple[np.ndarray, np.ndarray, ForcepsController]:
+    """A finger whose potentiometer reads still while the q2 reference ramps away for 100 ms,
+    then follows the reference exactly."""
+    ctrl = _with_ratio(ratio)
+    brk, volts = _drive(ctrl, _ramp, lambda t: _ramp(t) if t >= 0.1 else np.zeros(3), 300)
+    return brk, volts, ctrl
 
 
 def test_a_stuck_finger_is_pushed_to_its_breakaway_level_and_released_once_it_follows() -> None:
-    """Static friction beyond eq. (4): once the reference has left a still joint 0.3 deg behind,
-    the push rises to (static_ratio - 1) x the Coulomb level (fed to the valve at the chambers'
-    force rate); when the joint follows it is withdrawn, leaving eq. (4)'s Coulomb level."""
+    """Static friction beyond eq. (4): once the reference has gone one way for 10 ms and left a
+    still joint 0.3 deg behind, the push rises to (static_ratio - 1) x the Coulomb level (fed to
+    the valve at the chambers' force rate); when the joint follows it is withdrawn, leaving eq.
+    (4)'s Coulomb level."""
     brk, volts, ctrl = _stuck_then_free(1.3)
-    behind_s = math.radians(0.3) / 1.0
-    assert np.all(brk[: int(behind_s * 1e3) - 1] == 0.0)  # not before the reference is 0.3 deg away
-    assert math.isclose(brk[140], 0.3, rel_tol=1e-9)  # the full breakaway while stuck
+    assert np.all(brk[:10] == 0.0)  # not before the reference has moved one way for 10 ms
+    assert math.isclose(brk[90], 0.3, rel_tol=1e-9)  # the full breakaway while stuck
     assert brk[-1] == 0.0  # released once the joint follows
 
     def level_n(direction: float) -> float:
@@ -148,8 +159,61 @@ def test_a_stuck_finger_is_pushed_to_its_breakaway_level_and_released_once_it_fo
         return float(fm.cylinder_force_from_tau_phi(tau, NOMINAL.forceps)[1])
 
     delivered_n = np.cumsum(volts) * 1e-3 * ctrl.force_rate_n_per_s_v
-    assert math.isclose(delivered_n[149], level_n(1.3), rel_tol=1e-9)  # Coulomb switch-on + breakaway
+    assert math.isclose(delivered_n[99], level_n(1.3), rel_tol=1e-9)  # Coulomb switch-on + breakaway
     assert math.isclose(delivered_n[-1], level_n(1.0), rel_tol=1e-9)  # the Coulomb level alone
-    # eq. (4) alone (ratio 1): no breakaway push at all
+    # eq. (4) alone (ratio 1, as Table 1): no breakaway push at all
     brk1, _, _ = _stuck_then_free(1.0)
     assert np.all(brk1 == 0.0)
+    assert ForcepsFriction.table1().static_ratio_1 == (1.0, 1.0, 1.0)
+
+
+def test_a_finger_held_in_contact_is_pushed_for_one_spell_only() -> None:
+    """A jaw that cannot follow (held on an object) while the reference keeps moving gets the
+    breakaway push for at most BREAK_MAX_S; then none until the reference has turned (and passed
+    the joint the other way), when it is pushed once more."""
+    from pneuma.robot.control.forceps import BREAK_MAX_S
+
+    ctrl = _with_ratio(1.4)
+
+    def ref(t: float) -> np.ndarray:  # on for 1 s, then back the other way
+        return _ramp(t) if t < 1.0 else _ramp(2.0 - t)
+
+    brk, _ = _drive(ctrl, ref, lambda t: np.zeros(3), 2300)
+    pushed = np.flatnonzero(brk[:1000] != 0.0)
+    assert pushed.size and (pushed[-1] - pushed[0]) * 1e-3 <= BREAK_MAX_S + 0.01
+    assert np.all(brk[pushed[-1] + 1 : 1000] == 0.0)
+    assert np.all(brk[1000:2000] == 0.0), "the reference coming back is not past the joint yet"
+    assert np.any(brk[2000:] != 0.0), "the reversal re-armed it"
+
+
+def test_the_breakaway_level_is_bounded_whatever_the_calibration_says() -> None:
+    from pneuma.robot.control.forceps import MAX_STATIC_RATIO
+
+    brk, _, _ = _stuck_then_free(1000.0)
+    assert np.max(np.abs(brk)) == MAX_STATIC_RATIO - 1.0
+
+
+def test_a_tremor_of_the_reference_does_not_push() -> None:
+    """A setpoint that dithers by a potentiometer count about a still joint is not a reference
+    that left the joint behind: no breakaway push."""
+    count = NOMINAL.sensors.potentiometer_resolution_m / NOMINAL.forceps.rgL_m
+    ctrl = _with_ratio(1.4)
+    brk, _ = _drive(
+        ctrl,
+        lambda t: np.array([0.0, count * (1 if int(t * 1e3) % 2 else -1), 0.0]),
+        lambda t: np.zeros(3),
+        500,
+    )
+    assert np.all(brk == 0.0)
+
+
+def test_reset_forgets_the_breakaway_and_the_fed_forward_line() -> None:
+    """After reset the controller answers as a new one: the same volts for the same inputs."""
+    used = _with_ratio(1.3)
+    _drive(used, _ramp, lambda t: np.zeros(3), 120)
+    used.reset()
+    fresh = _with_ratio(1.3)
+    p_gauge = np.full((11, 2), 250e3)
+    for k in range(150):
+        q_ref, pot = _ramp(k * 1e-3), np.full(3, 1e-4)
+        np.testing.assert_array_equal(used.step(pot, p_gauge, q_ref), fresh.step(pot, p_gauge, q_ref))
