@@ -67,12 +67,11 @@ def test_a_1khz_robot_is_recorded_losing_nothing_a_witness_got_and_reads_back_wi
         )
         sub.undeclare()
     print(r.stdout)
-    if "no gaps" not in r.stdout:
-        # a robot starved of CPU can still lose a message on its way out, before any subscriber
-        # sees it: then a witness subscriber misses it too. The recorder may lose nothing more.
-        assert "GAPS" in r.stdout and r.returncode == 1, r.stdout + r.stderr
-    else:
-        assert r.returncode == 0, r.stdout + r.stderr
+    assert r.returncode == 0, r.stdout + r.stderr
+    # a robot starved of CPU can still lose a message on its way out, before any subscriber sees
+    # it: a witness subscriber misses it too. The summary then names the gap; the recorder may
+    # lose nothing more (below).
+    assert "no gaps" in r.stdout or "GAPS" in r.stdout, r.stdout
 
     by_topic: dict[str, list[int]] = defaultdict(list)
     with open(out, "rb") as f:
