@@ -32,15 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="wrist-forceps",
         help="the instrument on the arm (default wrist-forceps)",
     )
-    p.add_argument(
-        "--calibration",
-        action="append",
-        default=[],
-        type=Path,
-        metavar="FILE",
-        help="a calibration from `pneuma calibrate` (forceps friction, yaw inertia) the controllers load "
-        "in place of the seeds' tables (repeatable, one per kind)",
-    )
+    add_calibration_option(p)
     p.add_argument("--publish-hz", type=float, default=150.0, help="state publishing rate (default 150)")
     p.add_argument(
         "--servo-timeout-ms",
@@ -60,23 +52,37 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def load_calibrations(paths: list[Path]) -> dict[str, Any]:
     """Each ``--calibration`` file by its kind; a bad file, or two of one kind, is refused."""
-    from pneuma.robot.control.calibration import load_calibration
+    from pneuma.robot.control.calibration import calibration_kind, load_calibration
 
     out: dict[str, Any] = {}
-    kinds: dict[type, Path] = {}
+    first: dict[str, Path] = {}
     for path in paths:
         try:
             cal = load_calibration(path)
         except ValueError as exc:
             raise ParameterError(f"--calibration {exc}") from None
-        if type(cal) in kinds:
-            kind = "forceps friction" if type(cal).__name__ == "ForcepsFriction" else "yaw inertia"
+        kind = calibration_kind(cal)
+        if kind in first:
             raise ParameterError(
-                f"--calibration {path}: a second {kind} calibration (the first: {kinds[type(cal)]}); give one"
+                f"--calibration {path}: a second {kind.replace('_', ' ')} calibration "
+                f"(the first: {first[kind]}); give one"
             )
-        kinds[type(cal)] = path
+        first[kind] = path
         out[str(path)] = cal
     return out
+
+
+def add_calibration_option(p: argparse.ArgumentParser) -> None:
+    """``--calibration FILE`` (repeatable), as ``pneuma robot`` and ``pneuma up`` take it."""
+    p.add_argument(
+        "--calibration",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="FILE",
+        help="a calibration from `pneuma calibrate` (forceps friction, yaw inertia) the robot's "
+        "controllers load in place of the seeds' tables (repeatable, one per kind)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:

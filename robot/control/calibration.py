@@ -63,6 +63,7 @@ def _sweep(
     n = round(cycles * period / 1e-3)
     tau, vel = [], []
     trace_tau, trace_phi, reversals = [], [], []
+    ph_prev = 0.0
     for k in range(n):
         t = k * 1e-3
         ph = (t % period) / period
@@ -79,10 +80,11 @@ def _sweep(
         if breakaways is not None:
             trace_tau.append(float(ctrl.measured_torque(frame.pressure_gauge_pa)[joint]))
             trace_phi.append(float(ctrl.measured_phi(frame.forceps_pot_m)[joint]))
-            if k > 0 and ((k - 1) * 1e-3 % period) / period < 0.5 <= ph:
+            if k > 0 and ph_prev < 0.5 <= ph:
                 reversals.append((k, -1.0))  # the top: the reference turns negative
-            elif k > 0 and ph < ((k - 1) * 1e-3 % period) / period:
-                reversals.append((k, 1.0))
+            elif k > 0 and ph < ph_prev:
+                reversals.append((k, 1.0))  # the bottom: the phase wraps
+        ph_prev = ph
     if breakaways is not None:
         breakaways += _breakaways(np.array(trace_tau), np.array(trace_phi), reversals, round(half / 2e-3))
     return frame, tau, vel
@@ -210,6 +212,13 @@ _FILE: TypeAdapter[_FrictionFile | _InertiaFile] = TypeAdapter(
     Annotated[_FrictionFile | _InertiaFile, Field(discriminator="kind")]
 )
 KINDS = ("forceps_friction", "yaw_inertia")
+
+
+def calibration_kind(cal: ForcepsFriction | YawInertiaModel) -> str:
+    """The file ``kind`` of a calibration: one of :data:`KINDS`."""
+    return "forceps_friction" if isinstance(cal, ForcepsFriction) else "yaw_inertia"
+
+
 _NOT_A_CALIBRATION = {"union_tag_invalid", "union_tag_not_found", "model_attributes_type", "dict_type"}
 
 

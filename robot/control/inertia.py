@@ -101,7 +101,13 @@ def save_model(m: YawInertiaModel, path: Path) -> None:
 
 
 def load_model(path: Path) -> YawInertiaModel:
-    doc = json.loads(path.read_text())
-    if doc.get("kind") != "yaw_inertia":
+    """A yaw inertia file, checked as every calibration is (:func:`load_calibration`)."""
+    from pneuma.robot.control.calibration import load_calibration
+
+    try:
+        cal = load_calibration(path)
+    except ValueError as exc:
+        raise ValueError(f"{path} is not a yaw inertia calibration: {exc}") from None
+    if not isinstance(cal, YawInertiaModel):
         raise ValueError(f"{path} is not a yaw inertia calibration")
-    return YawInertiaModel(tuple(doc["theta_kg_m2"]), float(doc["B_nm_s_per_rad"]))
+    return cal

@@ -144,12 +144,11 @@ def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
     est: list[float] = []
     true: list[float] = []
     t_log: list[float] = []
+    startup: list[float] = []
 
     def control(t: float, f: SensorFrame) -> np.ndarray:
         u[6:9] = ctrl.step(f.forceps_pot_m, f.pressure_gauge_pa, ref(t))
         return u
-
-    startup: list[float] = []
 
     def record(t: float, f: SensorFrame) -> None:
         if t <= SETTLE_S:
@@ -158,16 +157,17 @@ def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
         e = ctrl.estimate
         if axis == "grasp":
             # eq. (9) on the opening angle q3: a squeeze is a negative (closing) torque
-            est.append(-e.grasp_force_n)
-            true.append(tr.grasp_force_n)
+            est_n, true_n = -e.grasp_force_n, tr.grasp_force_n
         else:
             k = 2 if axis == "z" else 1
-            est.append(float(e.tip.force_n[k]) if e.tip.valid[k] else 0.0)
-            true.append(float(tr.jig_force_n[k]))
-        t_log.append(t)
+            est_n = float(e.tip.force_n[k]) if e.tip.valid[k] else 0.0
+            true_n = float(tr.jig_force_n[k])
         if t <= SETTLE_S + START_S:  # the start-up, scored apart (as forceps-tracking does)
-            startup.append(abs(est.pop() - true.pop()))
-            t_log.pop()
+            startup.append(abs(est_n - true_n))
+            return
+        est.append(est_n)
+        true.append(true_n)
+        t_log.append(t)
 
     duration = START_S + p["periods"] / p["freq_hz"]  # the periods scored follow the start-up
     run_loop(plant, SETTLE_S + duration, control, record, progress)

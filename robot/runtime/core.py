@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pneuma.robot.control.actuation import arm_drive_effort
 from pneuma.robot.control.arm import ArmController, YawInertiaModel
+from pneuma.robot.control.calibration import calibration_kind
 from pneuma.robot.control.forceps import ForcepsController, ForcepsFriction
 from pneuma.robot.control.grasper import MasterController, SlaveController
 from pneuma.robot.control.stability import beta_limit
@@ -107,7 +108,7 @@ class RobotCore:
         self.calibrations: dict[str, str] = {}
         """Kind -> source of each calibration loaded."""
         for source, cal in (calibrations or {}).items():
-            kind = "forceps_friction" if isinstance(cal, ForcepsFriction) else "yaw_inertia"
+            kind = calibration_kind(cal)
             if kind in self.calibrations:
                 raise ValueError(f"two {kind} calibrations: {self.calibrations[kind]} and {source}")
             self.calibrations[kind] = source

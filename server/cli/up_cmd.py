@@ -14,7 +14,6 @@ import urllib.error
 import urllib.request
 from collections import deque
 from dataclasses import dataclass
-from pathlib import Path
 
 CONSOLE_SERVO_TIMEOUT_MS = 500.0
 """The robot's pivot-stream watchdog under a console: the stream crosses the console process, which
@@ -27,6 +26,7 @@ READY_TIMEOUT_S = 30.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from pneuma.robot.cli.robot_cmd import add_calibration_option
     from pneuma.server.cli.server_cmd import DEFAULT_PORT
 
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"HTTP port (default {DEFAULT_PORT})")
@@ -39,14 +39,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="where the robot listens and the console connects (default tcp/127.0.0.1:7447)",
     )
     p.add_argument("--instrument", choices=["wrist-forceps", "grasper"], default="wrist-forceps")
-    p.add_argument(
-        "--calibration",
-        action="append",
-        default=[],
-        type=Path,
-        metavar="FILE",
-        help="a `pneuma calibrate` file the robot's controllers load (repeatable, one per kind)",
-    )
+    add_calibration_option(p)
 
 
 class Child:

@@ -106,6 +106,16 @@ def start_up(home: Path, port: int, zport: int, *extra: str) -> Up:
     return up
 
 
+def exit_of(u: Up) -> tuple[int, str, Up]:
+    """A ``pneuma up`` expected to give up: its exit code and everything it printed."""
+    try:
+        rc = u.proc.wait(READY_LIMIT_S)
+    finally:
+        stop(u.proc)
+    u.finish()
+    return rc, "\n".join(u.stderr + u.stdout), u
+
+
 def children_of(pid: int) -> dict[int, str]:
     """The live processes whose parent is ``pid`` (from /proc), with their command lines."""
     out = {}
@@ -219,13 +229,7 @@ def test_up_refuses_a_busy_port(which: str, tmp_path: Path) -> None:
         busy.listen()
         taken = busy.getsockname()[1]
         port, zport = (taken, free_port()) if which == "http" else (free_port(), taken)
-        u = start_up(tmp_path, port, zport)
-        try:
-            rc = u.proc.wait(READY_LIMIT_S)
-        finally:
-            stop(u.proc)
-    u.finish()
-    message = "\n".join(u.stderr + u.stdout)
+        rc, message, u = exit_of(start_up(tmp_path, port, zport))
     assert rc != 0, message
     assert str(taken) in message, message
     assert "not free" in message, message
@@ -237,13 +241,7 @@ def test_up_refuses_a_bad_calibration_before_starting_anything(tmp_path: Path) -
     bad = tmp_path / "friction.json"
     bad.write_text('{"kind": "forceps_friction", "D_nm": [0.005, 0.005, 0.005]}')
     zport = free_port()
-    u = start_up(tmp_path, free_port(), zport, "--calibration", str(bad))
-    try:
-        rc = u.proc.wait(READY_LIMIT_S)
-    finally:
-        stop(u.proc)
-    u.finish()
-    message = "\n".join(u.stderr + u.stdout)
+    rc, message, u = exit_of(start_up(tmp_path, free_port(), zport, "--calibration", str(bad)))
     assert rc == 1, message
     assert "C_nm_s_per_rad" in message and "Traceback" not in message, message
     assert u.stdout == [] and processes_mentioning(f"127.0.0.1:{zport}") == {}
