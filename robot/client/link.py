@@ -27,6 +27,9 @@ COMMAND_TIMEOUT_S = 3.0
 """How long a command waits for the robot's answer."""
 OFFLINE_AFTER_S = 1.0
 """A robot whose operating state is older than this is shown stale."""
+REPLY_HOLD_S = 1.0
+"""How long a command's reply may stand for the robot's state against published states that are
+older by the robot's clock (they publish at 20 Hz; a loaded host delays them by hundreds of ms)."""
 
 M = TypeVar("M", bound=P.Message)
 
@@ -109,14 +112,15 @@ class RobotLink:
         return None if raw is None else time.monotonic() - raw[0]
 
     def state(self) -> P.OperatingState | None:
-        """The robot's newest operating state: published, or in the reply to a command if that
-        came later (the published one lags by up to a state period)."""
+        """The robot's newest operating state, by the robot's clock: published, or in the reply
+        to a command. Not by arrival: a state published just before a command was applied can
+        arrive after its reply (another path through Zenoh), and must not undo what it says."""
         published = self.latest(P.OPERATING_STATE, P.OperatingState)
-        replied = self._replied
-        if replied is not None:
-            raw = self._raw.get(P.OPERATING_STATE)
-            if raw is None or raw[0] < replied[0]:
-                return replied[1]
+        if self._replied is not None:
+            at, replied = self._replied
+            recent = time.monotonic() - at < REPLY_HOLD_S  # a restarted robot's clock starts again
+            if recent and (published is None or published.stamp <= replied.stamp):
+                return replied
         return published
 
     @property
