@@ -17,6 +17,7 @@ from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as 
 from pneuma.server.access.tokens import TokenStore
 from pneuma.server.home import tokens_path
 from websockets.exceptions import ConnectionClosed, InvalidStatus
+from websockets.protocol import State
 from websockets.sync.client import ClientConnection, connect
 from websockets.sync.connection import Connection
 
@@ -691,6 +692,11 @@ def test_closing_the_stream_leaves_the_server_serving(stack: Stack) -> None:
     with ws_connect(ws_url(stack, f"?token={stack.tokens['carol']}&hz=50")) as ws:
         ws.recv(timeout=5)
         ws.close()
+        # The server answered the close handshake (a 1000 close frame came back).
+        assert ws.protocol.state is State.CLOSED
+        assert ws.protocol.close_rcvd is not None and ws.protocol.close_rcvd.code == 1000
+        # Frames already in flight before the close are still delivered, then the stream ends.
         with pytest.raises(ConnectionClosed):
-            ws.recv(timeout=1)
+            for _ in range(1000):
+                ws.recv(timeout=1)
     assert stack.call("GET", "/api/health").status == 200

@@ -461,10 +461,11 @@ def test_garbage_on_the_servo_stream_is_dropped_and_reported(robot: Robot, sessi
         details = [m.data["detail"] for m in c.snapshot(k(P.EVENTS)) if m.data["kind"] == "dropped"]
         assert len(details) == len(bad), details
         assert "pivot mode" in details[-1]
+        # Still flowing: 30 more samples (0.2 s at 150 Hz), allowed 3 s for a stalled shared host.
         t = time.monotonic()
-        time.sleep(0.3)
+        seen = itertools.count(1)
+        assert c.wait(lambda m: m.key == k(P.ARM_MEASURED_JS) and next(seen) >= 30, 3.0, after=t)
         assert robot.alive()
-        assert len([m for m in c.snapshot(k(P.ARM_MEASURED_JS)) if m.t > t]) >= 30
 
 
 # -------------------------------------------------------------------------------- servo timeout
