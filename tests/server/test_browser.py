@@ -7,7 +7,6 @@ SwiftShader, so every wait is a Playwright wait with a generous timeout, never a
 
 from __future__ import annotations
 
-import functools
 import io
 import json
 import os
@@ -33,6 +32,8 @@ CHROMIUM_ARGS = ["--enable-unsafe-swiftshader", "--no-sandbox"]
 UI_TIMEOUT_MS = 60_000
 """Any one wait on the page. The first connect takes 3-8 s with SwiftShader on two idle cores, a click
 well under a second; on two cores shared with other test runs either can take tens of seconds."""
+CLICK_S = 15.0
+"""A click not in the audit this long after it is a click lost (a capped page answers within a second)."""
 REGISTER_TIMEOUT_MS = 90_000
 """Home moves the arm within its speed limits, then it must be still for a while before registering."""
 VIEWPORT: ViewportSize = {"width": 960, "height": 640}
@@ -179,6 +180,18 @@ def eventually(fn: Callable[[], Any], what: str | Callable[[], str], timeout_s: 
         time.sleep(0.1)
 
 
+def page_report(page: Page, s: Stack, button: Locator) -> str:
+    """What a failed wait on the page reports: the button, the notifications, the robot, the
+    console's newest audit entries and the server's last output lines."""
+    st = s.state()["operating_state"]
+    return (
+        f"button enabled {button.is_enabled()}; notifications {notifications(page)}; robot "
+        f"{st['state']} in {st['mode']}, register allowed {st['register_rcm_allowed']} "
+        f"({st['register_rcm_reason']!r}); audit {s.call('GET', '/api/audit?n=5', who='carol').body}; "
+        f"server output {s.server.lines[-20:]}"
+    )
+
+
 def gain_of(s: Stack) -> float:
     return float(s.state()["operating_state"]["haptic_gain"])
 
@@ -231,21 +244,38 @@ def test_operator_page_connects_and_shows_the_arm(context: BrowserContext, clean
     eventually(rendered, lambda: f"the scene shows the arm (pixel std, arm share: {last})", timeout_s=60.0)
 
 
+def audit(s: Stack) -> list[dict[str, Any]]:
+    return list(s.call("GET", "/api/audit?n=200", who="carol").body)
+
+
+def click_to_robot(page: Page, s: Stack, button: Locator, verb: str, who: str = "alice") -> dict[str, Any]:
+    """Click ``button`` and return the console's audit entry for the ``verb`` it sent from the page.
+    On a loaded host a click has been seen, once in CI, never to reach the server (no audit entry,
+    nothing in the server's output): such a click is reported and made again, at most three times."""
+    lost: list[str] = []
+    for _ in range(3):
+        expect(button).to_be_enabled()
+        seen = {json.dumps(e, sort_keys=True) for e in audit(s)}
+
+        def new(seen: set[str] = seen) -> list[dict[str, Any]]:
+            return [
+                e
+                for e in audit(s)
+                if e["what"] == verb and e["via"] == "browser" and e["who"] == who
+                if json.dumps(e, sort_keys=True) not in seen
+            ]
+
+        button.click()
+        try:
+            return dict(eventually(new, f"the {verb} click reaches the robot", CLICK_S)[-1])
+        except AssertionError as exc:
+            lost.append(f"{exc}; {page_report(page, s, button)}")
+            print(f"lost click: {lost[-1]}")
+    raise AssertionError(f"three {verb} clicks never reached the robot: {lost}")
+
+
 def test_register_rcm_from_the_page(context: BrowserContext, clean: Stack) -> None:
     s = clean
-
-    def audit() -> list[dict[str, Any]]:
-        return list(s.call("GET", "/api/audit?n=200", who="carol").body)
-
-    def from_page(what: str, seen: set[str]) -> list[dict[str, Any]]:
-        """The page's ``what`` commands in the audit, but for those already seen."""
-        return [
-            e
-            for e in audit()
-            if e["what"] == what and e["via"] == "browser" and e["who"] == "alice"
-            if json.dumps(e, sort_keys=True) not in seen
-        ]
-
     page = open_view(context, s, "operator", "alice")
     log_notifications(page)
     register = page.get_by_role("button", name="Register RCM")
@@ -255,23 +285,17 @@ def test_register_rcm_from_the_page(context: BrowserContext, clean: Stack) -> No
     expect(enable).to_be_enabled()
     enable.click()
     s.wait_state(lambda v: v["operating_state"]["state"] == "ENABLED", timeout=30)
-    home = page.get_by_role("button", name="Home")
-    expect(home).to_be_enabled()
-    seen = {json.dumps(e, sort_keys=True) for e in audit()}
-    home.click()
-    homed = eventually(functools.partial(from_page, "home", seen), "the Home click reaches the robot")
-    assert homed[-1]["ok"], homed
+    homed = click_to_robot(page, s, page.get_by_role("button", name="Home"), "home")
+    assert homed["ok"], homed
 
     refusals: list[str] = []
     for _ in range(3):  # "still" can lapse between the page showing it and the click reaching the robot
         expect(register).to_be_enabled(timeout=REGISTER_TIMEOUT_MS)
         expect(page.get_by_text("ready: the tool tip becomes the RCM")).to_be_visible()
-        seen = {json.dumps(e, sort_keys=True) for e in audit()}
-        register.click()
-        new = eventually(functools.partial(from_page, "register_rcm", seen), "the click reaches the robot")
-        if new[-1]["ok"]:
+        entry = click_to_robot(page, s, register, "register_rcm")
+        if entry["ok"]:
             break
-        refusals.append(new[-1]["result"])
+        refusals.append(entry["result"])
         wait_notification(page, "register_rcm: refused")
     else:
         raise AssertionError(f"Register RCM was refused each time: {refusals}")
