@@ -190,14 +190,15 @@ class RobotNode:
         self.core.set_commanders(names)
 
     # -------------------------------------------------------------------------------- outbound
-    def _put(self, suffix: str, model: type[P.Published], **fields: Any) -> None:
+    def _put(self, suffix: str, model: type[P.Published], stamp: float | None = None, **fields: Any) -> None:
         """Publish one message; the seq is taken and the message sent under one lock per node, so
-        messages of a key leave in seq order whichever thread sends them."""
+        messages of a key leave in seq order whichever thread sends them. ``stamp`` is when what it
+        says was true (a snapshot's time); by default, now on the robot's clock."""
         k = P.key(self.id, suffix)
         with self._put_lock:
             seq = self._seq.get(k, 0)
             self._seq[k] = seq + 1
-            msg = model(seq=seq, stamp=self.core.time_s, **fields)
+            msg = model(seq=seq, stamp=self.core.time_s if stamp is None else stamp, **fields)
             pub = self._pub.get(k)
             if pub is None:
                 name = suffix.replace("/", ".")
@@ -233,11 +234,12 @@ class RobotNode:
     def publish(self, n: int) -> None:
         for kind, detail in self.core.take_events():
             self._put(P.EVENTS, P.Event, kind=kind, detail=detail)
-        s = self.core.snapshot()
+        s = self.core.snapshot()  # what it says, stamped with its time (not the moment it is sent)
         zero6 = [0.0] * 6
         self._put(
             P.ARM_MEASURED_JS,
             P.JointState,
+            stamp=s.stamp,
             name=ARM_NAMES,
             position=_list(s.q),
             velocity=_list(s.qd),
@@ -246,6 +248,7 @@ class RobotNode:
         self._put(
             P.ARM_SETPOINT_JS,
             P.JointState,
+            stamp=s.stamp,
             name=ARM_NAMES,
             position=_list(s.q_setpoint),
             velocity=zero6,
@@ -254,12 +257,14 @@ class RobotNode:
         self._put(
             P.TOOL_MEASURED_CP,
             P.CartesianPose,
+            stamp=s.stamp,
             position=_list(s.p_tip),
             orientation=_list(quat_wxyz(s.R_tip)),
         )
         self._put(
             P.FORCEPS_MEASURED_JS,
             P.JointState,
+            stamp=s.stamp,
             name=FORCEPS_NAMES,
             position=_list(s.forceps_q),
             velocity=[0.0] * 3,
@@ -268,6 +273,7 @@ class RobotNode:
         self._put(
             P.FORCEPS_MEASURED_CF,
             P.ForcepsWrench,
+            stamp=s.stamp,
             force=_list(s.tip_force),
             force_valid=[bool(v) for v in s.tip_force_valid],
             grasp_force=s.grasp_force,
@@ -275,15 +281,20 @@ class RobotNode:
         self._put(
             P.GRASP_MEASURED_CF,
             P.GraspTorque,
+            stamp=s.stamp,
             estimated_nm=s.grasp_torque_nm,
             displayed_nm=s.displayed_torque_nm,
         )
         if s.pivot_measured is not None:
             self._put(
-                P.PIVOT_MEASURED_JS, P.PivotState, position=_list(s.pivot_measured), rcm_error_m=s.rcm_error_m
+                P.PIVOT_MEASURED_JS,
+                P.PivotState,
+                stamp=s.stamp,
+                position=_list(s.pivot_measured),
+                rcm_error_m=s.rcm_error_m,
             )
         if s.pivot_setpoint is not None:
-            self._put(P.PIVOT_SETPOINT_JS, P.PivotState, position=_list(s.pivot_setpoint))
+            self._put(P.PIVOT_SETPOINT_JS, P.PivotState, stamp=s.stamp, position=_list(s.pivot_setpoint))
         truth = self.core.io.truth()
         if truth is not None:
             self._put(
@@ -297,10 +308,16 @@ class RobotNode:
                 wall_force=_list(truth.wall_force_n),
             )
         if n % self.state_every == 0:
-            self._put(P.OPERATING_STATE, P.OperatingState, **self._state_fields(s))
-            self._put(P.RCM_MEASURED_CP, P.RcmState, position=None if s.rcm is None else _list(s.rcm))
+            self._put(P.OPERATING_STATE, P.OperatingState, stamp=s.stamp, **self._state_fields(s))
             self._put(
-                P.PRESSURES, P.Pressures, names=PRESSURE_NAMES, gauge_pa=[_list(row) for row in s.pressures]
+                P.RCM_MEASURED_CP, P.RcmState, stamp=s.stamp, position=None if s.rcm is None else _list(s.rcm)
+            )
+            self._put(
+                P.PRESSURES,
+                P.Pressures,
+                stamp=s.stamp,
+                names=PRESSURE_NAMES,
+                gauge_pa=[_list(row) for row in s.pressures],
             )
         if n % (self.state_every * 10) == 0:
             t = self.pacer.stats()
