@@ -126,8 +126,9 @@ def open_view(ctx: BrowserContext, s: Stack, view: str, who: str) -> Page:
     return page
 
 
-def take_control(page: Page, who: str = "alice") -> None:
-    page.get_by_role("button", name="Take control").click()
+def take_control(page: Page, s: Stack, who: str = "alice") -> None:
+    taken = click_to_robot(page, s, page.get_by_role("button", name="Take control"), "lease", who)
+    assert taken["ok"], taken
     expect(page.get_by_text(re.compile(rf"You\s+\({who}\)\s+hold control"))).to_be_visible()
 
 
@@ -267,11 +268,11 @@ def click_to_robot(page: Page, s: Stack, button: Locator, verb: str, who: str = 
 
         button.click()
         try:
-            return dict(eventually(new, f"the {verb} click reaches the robot", CLICK_S)[-1])
+            return dict(eventually(new, f"the {verb} click reaches the server", CLICK_S)[-1])
         except AssertionError as exc:
             lost.append(f"{exc}; {page_report(page, s, button)}")
             print(f"lost click: {lost[-1]}")
-    raise AssertionError(f"three {verb} clicks never reached the robot: {lost}")
+    raise AssertionError(f"three {verb} clicks never reached the server: {lost}")
 
 
 def test_register_rcm_from_the_page(context: BrowserContext, clean: Stack) -> None:
@@ -280,10 +281,9 @@ def test_register_rcm_from_the_page(context: BrowserContext, clean: Stack) -> No
     log_notifications(page)
     register = page.get_by_role("button", name="Register RCM")
     expect(register).to_be_disabled()
-    take_control(page)
-    enable = page.get_by_role("button", name="Enable")
-    expect(enable).to_be_enabled()
-    enable.click()
+    take_control(page, s)
+    enabled = click_to_robot(page, s, page.get_by_role("button", name="Enable"), "enable")
+    assert enabled["ok"], enabled
     s.wait_state(lambda v: v["operating_state"]["state"] == "ENABLED", timeout=30)
     homed = click_to_robot(page, s, page.get_by_role("button", name="Home"), "home")
     assert homed["ok"], homed
@@ -308,7 +308,7 @@ def test_haptic_gain_from_the_page(context: BrowserContext, clean: Stack) -> Non
     st = s.state()["operating_state"]
     before, limit = float(st["haptic_gain"]), float(st["haptic_gain_max"])
     page = open_view(context, s, "operator", "alice")
-    take_control(page)
+    take_control(page, s)
     try:
         # the exact number input
         exact = page.get_by_label("Haptic gain (exact)")

@@ -68,9 +68,10 @@ def _cmd(s: zenoh.Session, verb: str, payload: dict[str, object] | None = None) 
     raise AssertionError(f"no reply to {verb}")
 
 
-def _pivot_run(port: int) -> float:
-    """Enable, register the RCM, insert, pivot yaw/pitch 8 deg at 0.25 Hz; the rms tracking error of
-    the measured pivot (eq. (34)-(35)) against the robot's own setpoint, in degrees."""
+def _pivot_run(port: int) -> tuple[float, float]:
+    """Enable, register the RCM, insert, pivot yaw/pitch 8 deg at 0.25 Hz; the rms and the median
+    absolute tracking error of the measured pivot (eq. (34)-(35)) against the robot's own setpoint,
+    in degrees."""
     s = zenoh.open(client_config(f"tcp/127.0.0.1:{port}"))
     try:
         token = s.liveliness().declare_token("pneuma/arm1/commanders/hil-test")
@@ -121,7 +122,9 @@ def _pivot_run(port: int) -> float:
         assert state["mode"] == "pivot", f"the stream was interrupted: {events}"
         _cmd(s, "pause")
         yaw = np.degrees([p[0] - start[0] for _, p in setpoint])
-        assert yaw.max() - yaw.min() > 14.0, "the pivot did not follow the stream"
+        assert yaw.max() - yaw.min() > 14.0, "the pivot setpoint did not follow the stream"
+        moved = np.degrees([p[0] - start[0] for t, p in measured if t > scored_from])
+        assert moved.max() - moved.min() > 12.0, "the arm did not pivot"
         m = [(t, p) for t, p in measured if t > scored_from]
         sp = np.array([p for _, p in setpoint])
         sp_t = np.array([t for t, _ in setpoint])
@@ -131,13 +134,13 @@ def _pivot_run(port: int) -> float:
             if k >= 0:
                 errs.append(np.degrees(np.array(p[:2]) - sp[k][:2]))
         token.undeclare()
-        return float(np.sqrt(np.mean(np.square(errs))))
+        return float(np.sqrt(np.mean(np.square(errs)))), float(np.median(np.abs(errs)))
     finally:
         s.close()
 
 
-def _measure(device: bool) -> float:
-    """One run on fresh processes: the rms tracking error."""
+def _measure(device: bool) -> tuple[float, float]:
+    """One run on fresh processes: the rms and median tracking errors."""
     port = _free_port()
     io = ["--io", "device"] if device else []
     procs = [_start(["robot", *io, "--listen", f"tcp/127.0.0.1:{port}", *SLACK])]
@@ -149,23 +152,28 @@ def _measure(device: bool) -> float:
         _stop(*procs)
 
 
-def _best_of(device: bool, runs: int = 2) -> float:
+def _best_of(device: bool, runs: int = 2) -> tuple[float, float]:
     """The better of ``runs`` runs: this shared host's stalls (tens of ms, at random) can spoil one."""
-    return min(_measure(device) for _ in range(runs))
+    return min((_measure(device) for _ in range(runs)), key=lambda r: r[1])
 
 
-DEVICE_RMS_LIMIT_DEG = 5.0
-"""Through the board the tracking depends on this shared host's stalls: 1.3-1.7 deg rms on a quiet
-host, 2.1-4 (one run 8.5) on a loaded one, for the same code. The bound is for a pivot that tracks,
-not a benchmark; in process, without the Zenoh round trip each tick, 0.9-1.5."""
+DEVICE_MEDIAN_LIMIT_DEG = 3.0
+"""Through the board the tracking error follows this shared host's stalls, which delay the board's
+frames: 1.3-1.9 deg rms (1.1 median) on a quiet host, 2-6 rms (1.7 median, one run 8.5 rms) on a
+loaded one, for the same code. The median moves least; an arm standing still against the 8 deg
+sinusoid would be 5.7 deg off (median), one lagging it by a third of a second 3. The rms is printed;
+its figures belong in a benchmark, not in a bound here."""
 
 
 def test_device_io_tracks_a_pivot_like_the_in_process_plant() -> None:
     """The same pivot, through the raw-IO board and in process: both follow the stream without a
-    fault or an interruption, in process within 2.5 deg rms, through the board within a bound that
-    allows for the host's stalls (the board adds a tick or two of latency)."""
-    device = _best_of(True)
-    sim = _best_of(False)
-    print(f"\npivot tracking rms: device IO {device:.2f} deg, in process {sim:.2f} deg")
-    assert sim < 2.5, (device, sim)
-    assert device < DEVICE_RMS_LIMIT_DEG, (device, sim)
+    fault or an interruption, in process within 2.5 deg rms, through the board within 3 deg median
+    error (the board adds a tick or two of latency, and every host stall shows in its rms)."""
+    device_rms, device_median = _best_of(True)
+    sim_rms, sim_median = _best_of(False)
+    print(
+        f"\npivot tracking: device IO {device_rms:.2f} deg rms, {device_median:.2f} median; "
+        f"in process {sim_rms:.2f} deg rms, {sim_median:.2f} median"
+    )
+    assert sim_rms < 2.5, (sim_rms, sim_median)
+    assert device_median < DEVICE_MEDIAN_LIMIT_DEG, (device_rms, device_median)

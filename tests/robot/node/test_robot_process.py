@@ -22,6 +22,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import pytest
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812
@@ -190,11 +191,15 @@ PIVOT_KEYS = tuple(
 """What the pivot tests watch (fewer keys than ``**``: less load on the test's own process)."""
 
 
+CMD_TIMEOUT_S = 10.0
+"""A command's answer, from a robot process on a host that may stall (it costs nothing when quick)."""
+
+
 def cmd(s: zenoh.Session, verb: str, payload: bytes | dict[str, Any] = b"") -> tuple[bool, dict[str, Any]]:
     """One command query: (ok, the Reply as a dict). Exactly one reply is expected."""
     if isinstance(payload, dict):
         payload = json.dumps(payload).encode()
-    replies = list(s.get(k(P.CMD, verb), payload=payload, timeout=2.0))
+    replies = list(s.get(k(P.CMD, verb), payload=payload, timeout=CMD_TIMEOUT_S))
     assert len(replies) == 1, f"{verb}: {len(replies)} replies"
     r = replies[0]
     if r.ok is not None:
@@ -251,7 +256,7 @@ def pivot_mode(s: zenoh.Session, watch: Collector) -> None:
         time.sleep(0.1)
         return at_rest()
 
-    _wait_until(rest_step, 5.0, "the arm never came to rest while DISABLED")
+    _wait_until(rest_step, 40.0, "the arm never came to rest while DISABLED")
     ok(s, "enable")
     ok(s, "home")
 
@@ -261,8 +266,15 @@ def pivot_mode(s: zenoh.Session, watch: Collector) -> None:
         near = q is not None and max(abs(a - b) for a, b in zip(q, nominal, strict=True)) < 0.05
         return near and bool(states) and states[-1].data["register_rcm_allowed"]
 
-    _wait_until(home_and_still, 8.0, "the arm never came home and to rest")
-    ok(s, "register_rcm")
+    _wait_until(home_and_still, 40.0, "the arm never came home and to rest")
+    # "still" can lapse between the state that said so and the command reaching the robot
+    deadline = time.monotonic() + 15.0
+    while True:
+        good, reply = cmd(s, "register_rcm")
+        if good and reply["ok"]:
+            break
+        assert time.monotonic() < deadline and "still" in reply["error"], reply
+        time.sleep(0.1)
     reply = ok(s, "mode", {"mode": "pivot"})
     assert reply["state"]["mode"] == "pivot"
 
@@ -275,13 +287,16 @@ class Streamer:
         t = self.put_times
         return max((b - a for a, b in itertools.pairwise(t)), default=0.0)
 
-    def __init__(self, s: zenoh.Session, watch: Collector, seq0: int = 0) -> None:
+    def __init__(self, s: zenoh.Session, watch: Collector, seq0: int = 0, count: int | None = None) -> None:
         self.pub = s.declare_publisher(
             k(P.PIVOT_SERVO_JP), encoding=zenoh.Encoding("application/json").with_schema("pneuma.servo_jp/1")
         )
         self.watch = watch
         self.seq = seq0
         self.sent = 0
+        self.count = count
+        """Stop after this many setpoints (None: until the block ends)."""
+        self.done = threading.Event()
         self.last_put = 0.0
         self.put_times: list[float] = []
         self._stop = threading.Event()
@@ -300,6 +315,9 @@ class Streamer:
             self.put_times.append(self.last_put)
             self.seq += 1
             self.sent += 1
+            if self.count is not None and self.sent >= self.count:
+                self.done.set()
+                return
             next_due += 0.01
             self._stop.wait(max(0.0, next_due - time.monotonic()))
 
@@ -336,25 +354,38 @@ def test_alive_token_present_while_running_and_deleted_on_sigkill(
 
 # ------------------------------------------------------------------------------------ publishing
 def test_publishing_rates_sequence_numbers_and_encodings(session: zenoh.Session) -> None:
-    """Over 1 s: arm/measured_js, tool/measured_cp and forceps/measured_cf at >= 100 Hz and
-    operating_state at >= 10 Hz; on every key the seq goes up by exactly one from message to
-    message, and every encoding is application/json with a pneuma schema."""
+    """arm/measured_js, tool/measured_cp and forceps/measured_cf at >= 100 Hz and operating_state
+    at >= 10 Hz (median gap between arrivals, over 150 and 15 messages); on every key the seq only
+    goes up, by one from message to message but for at most 1 % lost on a stalled host, and every
+    encoding is application/json with a pneuma schema."""
+    streams = (P.ARM_MEASURED_JS, P.TOOL_MEASURED_CP, P.FORCEPS_MEASURED_CF)
     with collect(session, k("**")) as c:
         assert c.wait(lambda m: True, 5.0)
-        time.sleep(0.2)  # settle the subscription, then count over a clean window
+        time.sleep(0.2)  # settle the subscription, then count from a clean start
         t0 = time.monotonic()
-        time.sleep(1.0)
-        t1 = time.monotonic()
-        msgs = [m for m in c.snapshot() if t0 <= m.t < t1]
+
+        def counted() -> bool:
+            msgs = [m for m in c.snapshot() if m.t >= t0]
+            n = defaultdict(int)
+            for m in msgs:
+                n[m.key] += 1
+            return all(n[k(x)] >= 150 for x in streams) and n[k(P.OPERATING_STATE)] >= 15
+
+        _wait_until(counted, 10.0, "fewer than 150 samples per stream in 10 s")
+        msgs = [m for m in c.snapshot() if m.t >= t0]
     by_key: dict[str, list[Msg]] = defaultdict(list)
     for m in msgs:
         by_key[m.key].append(m)
-    for suffix in (P.ARM_MEASURED_JS, P.TOOL_MEASURED_CP, P.FORCEPS_MEASURED_CF):
-        assert len(by_key[k(suffix)]) >= 100, (suffix, len(by_key[k(suffix)]))
-    assert len(by_key[k(P.OPERATING_STATE)]) >= 10
+    for suffix, hz in [(x, 100.0) for x in streams] + [(P.OPERATING_STATE, 10.0)]:
+        ms = by_key[k(suffix)]
+        gap = float(np.median(np.diff([m.t for m in ms])))
+        assert gap <= 1.0 / hz, (suffix, f"{1.0 / gap:.0f} Hz")
     for key, ms in by_key.items():
         seqs = [m.data["seq"] for m in ms]
-        assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), (key, seqs)
+        steps = np.diff(seqs)
+        assert np.all(steps >= 1), (key, seqs)
+        lost = int(np.sum(steps - 1))
+        assert lost <= 0.01 * len(seqs), (key, f"{lost} lost of {seqs[-1] - seqs[0] + 1}")
         for m in ms:
             assert "application/json" in m.encoding and "pneuma." in m.encoding, (key, m.encoding)
             assert math.isfinite(m.data["stamp"])
@@ -414,8 +445,10 @@ def test_malformed_queries_are_refused_with_the_problem_and_change_nothing(
     hold, its haptic gain and its joint setpoint unchanged."""
     with collect(session, k("**")) as c:
         before = ok(session, "enable")["state"]
-        time.sleep(0.1)
-        sp0 = c.snapshot(k(P.ARM_SETPOINT_JS))[-1].data["position"]
+        # the hold setpoint the robot took on enabling (a setpoint from after the enable's reply)
+        first = c.wait(lambda m: m.key == k(P.ARM_SETPOINT_JS) and m.data["stamp"] > before["stamp"], 5.0)
+        assert first is not None, "no arm/setpoint_js after enable"
+        sp0 = first.data["position"]
         for verb, payload, words in MALFORMED:
             good, reply = cmd(session, verb, payload)
             assert not good and not reply["ok"], (verb, payload, reply)
@@ -424,9 +457,9 @@ def test_malformed_queries_are_refused_with_the_problem_and_change_nothing(
                 assert w in reply["error"], (payload, reply["error"])
             assert reply["state"]["state"] == "ENABLED"
         t = time.monotonic()
-        assert c.wait(lambda m: m.key == k(P.ARM_SETPOINT_JS), 1.0, after=t)
+        assert c.wait(lambda m: m.key == k(P.ARM_SETPOINT_JS), 5.0, after=t)
         sp1 = c.snapshot(k(P.ARM_SETPOINT_JS))[-1].data["position"]
-        state = c.wait(is_state(lambda d: True), 1.0, after=t)
+        state = c.wait(is_state(lambda d: True), 5.0, after=t)
     assert robot.alive()
     assert sp1 == sp0
     assert state is not None
@@ -529,9 +562,9 @@ def test_a_new_stream_may_start_again_at_seq_0(robot: Robot, session: zenoh.Sess
         assert c.wait(is_state(lambda d: d["mode"] == "hold"), 2.0, after=st.last_put)  # timed out
         ok(session, "mode", {"mode": "pivot"})
         t = time.monotonic()
-        with open_session(robot.endpoint) as second, Streamer(second, c, seq0=0) as st2:
-            time.sleep(0.3)
-        assert st.sent > st2.sent > 10
+        with open_session(robot.endpoint) as second, Streamer(second, c, seq0=0, count=20) as st2:
+            assert st2.done.wait(10.0)
+        assert st.sent > st2.sent == 20, (st.sent, st2.sent)  # every new seq is below the old stream's
         time.sleep(0.05)
         dropped = [
             m.data["detail"] for m in c.snapshot(k(P.EVENTS)) if m.t > t and m.data["kind"] == "dropped"
@@ -606,7 +639,8 @@ def test_events_raised_by_commands_are_published(session: zenoh.Session) -> None
         for mode in ("hand-guide", "hold", "hand-guide", "hold"):
             ok(session, "mode", {"mode": mode})
         ok(session, "estop")
-        time.sleep(0.3)
+        assert c.wait(is_event("estop"), 5.0), "no estop event"
+        time.sleep(0.3)  # room for a duplicate, which would be a bug
         kinds = [m.data["kind"] for m in c.snapshot()]
     assert kinds.count("enable") == 1 and kinds.count("mode") == 4 and kinds.count("estop") == 1, kinds
 

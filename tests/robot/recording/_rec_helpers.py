@@ -14,6 +14,7 @@ import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import zenoh
@@ -33,6 +34,25 @@ def free_port() -> int:
 
 def free_endpoint() -> str:
     return f"tcp/127.0.0.1:{free_port()}"
+
+
+DEEP_TX_QUEUE = """{{
+  mode: "peer",
+  listen: {{ endpoints: ["{endpoint}"] }},
+  scouting: {{ multicast: {{ enabled: false }} }},
+  transport: {{ link: {{ tx: {{ queue: {{ size: {{ data: 16 }} }} }} }} }},
+}}
+"""
+"""The robot's default configuration with a deeper transmit queue (16 batches, not 2). With the
+default, a robot process starved of CPU for tens of ms (a loaded 2-CPU host) drops a burst of
+messages on its way out, before any subscriber sees them: a witness subscriber misses the same
+numbers. That is the robot's transport, not the recorder, which this test is about."""
+
+
+def deep_tx_config(path: Path, endpoint: str) -> Path:
+    """Write the robot's configuration with DEEP_TX_QUEUE, listening on ``endpoint``."""
+    path.write_text(DEEP_TX_QUEUE.format(endpoint=endpoint))
+    return path
 
 
 def pneuma_cmd(*args: str) -> list[str]:

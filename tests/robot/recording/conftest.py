@@ -9,7 +9,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from _rec_helpers import ROBOT, command, open_session, pneuma_cmd, robot_process
+from _rec_helpers import (
+    ROBOT,
+    command,
+    deep_tx_config,
+    free_endpoint,
+    open_session,
+    pneuma_cmd,
+    robot_process,
+)
 from pneuma.robot.recording.writer import Recorder, RecordingSummary
 
 
@@ -25,8 +33,14 @@ class RobotRecording:
 def robot_recording(tmp_path_factory: pytest.TempPathFactory) -> RobotRecording:
     """A real robot (150 Hz publishing) recorded in process for about 3 s, with commands from
     ``test:alice`` (enable, ok) and ``test:bob`` (haptic_gain 1000, refused) in the middle."""
-    path = tmp_path_factory.mktemp("recording") / "robot.mcap"
-    with robot_process() as robot, open_session(robot.endpoint, stamped=True) as s:
+    d = tmp_path_factory.mktemp("recording")
+    path = d / "robot.mcap"
+    endpoint = free_endpoint()
+    conf = deep_tx_config(d / "robot.json5", endpoint)  # so that a starved robot drops none on its way out
+    with (
+        robot_process("--zenoh-config", str(conf), endpoint=endpoint) as robot,
+        open_session(robot.endpoint, stamped=True) as s,
+    ):
         rec = Recorder().start(s, ROBOT, path, require_info=True)
         t0 = time.monotonic()
         time.sleep(1.2)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from _rec_helpers import ROBOT, free_endpoint, open_session, pneuma_cmd, robot_process
+from _rec_helpers import ROBOT, deep_tx_config, free_endpoint, open_session, pneuma_cmd, robot_process
 from mcap.reader import make_reader
 from pneuma.robot import protocol as P  # noqa: N812
 from pneuma.robot.node.config import robot_config
@@ -20,18 +20,6 @@ from pneuma.robot.recording import schema as S  # noqa: N812
 from pneuma.robot.recording.reader import read_recording
 from pneuma.robot.recording.seqcheck import SeqTrack
 from pneuma.robot.recording.writer import INFO_METADATA, RAW_ENCODING, Recorder, RecordingError
-
-DEEP_TX_QUEUE = """{{
-  mode: "peer",
-  listen: {{ endpoints: ["{endpoint}"] }},
-  scouting: {{ multicast: {{ enabled: false }} }},
-  transport: {{ link: {{ tx: {{ queue: {{ size: {{ data: 16 }} }} }} }} }},
-}}
-"""
-"""The robot's default configuration with a deeper transmit queue (16 batches, not 2). With the
-default, a robot process starved of CPU for tens of ms (a loaded 2-CPU host) drops a burst of
-messages on its way out, before any subscriber sees them: a witness subscriber misses the same
-numbers. That is the robot's transport, not the recorder, which this test is about."""
 
 
 # ---------------------------------------------------------------------------------- 1 kHz robot
@@ -45,8 +33,7 @@ def test_a_1khz_robot_is_recorded_losing_nothing_a_witness_got_and_reads_back_wi
     channel has its pneuma JSON Schema, every message decodes with P.decode as its model, publish
     time is the stamp, and the robot's info is there as a message and as metadata."""
     endpoint = free_endpoint()
-    conf = tmp_path / "robot.json5"
-    conf.write_text(DEEP_TX_QUEUE.format(endpoint=endpoint))
+    conf = deep_tx_config(tmp_path / "robot.json5", endpoint)
     out = tmp_path / "fast.mcap"
     witness: dict[str, list[int]] = defaultdict(list)
 

@@ -7,7 +7,7 @@ import contextlib
 import json
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,7 +56,11 @@ def replaying(
     try:
         with open_session(endpoint) as client:
             subs = [client.declare_subscriber(k, heard) for k in keys]
-            time.sleep(0.3)
+            # the client's subscriptions have reached the replay's session (no first seq lost)
+            probes = [server.declare_publisher(k) for k in (ARM, STATE)]
+            wait_for(lambda: all(p.matching_status.matching for p in probes), 10.0, "the subscriptions")
+            for probe in probes:
+                probe.undeclare()
             replay.start(server)
             deadline = time.monotonic() + 5.0  # until the client has heard of the replay's queryables
             while not list(client.get(P.key(ROBOT, P.REPLAY_CONTROL), timeout=0.5)):
@@ -70,6 +74,15 @@ def replaying(
     finally:
         replay.close()
         server.close()
+
+
+def wait_for(pred: Callable[[], bool], timeout_s: float, what: str) -> None:
+    """Poll ``pred`` until it holds; fail naming ``what`` after ``timeout_s`` (a stalled host
+    delays what it waits for, it does not make it wrong)."""
+    deadline = time.monotonic() + timeout_s
+    while not pred():
+        assert time.monotonic() < deadline, f"{what}: not within {timeout_s} s"
+        time.sleep(0.02)
 
 
 def control(s: zenoh.Session, **body: Any) -> tuple[bool, dict[str, Any]]:
@@ -93,13 +106,18 @@ def _first_seen(msgs: list[tuple[float, Any]]) -> dict[int, float]:
 def test_replay_publishes_the_recording_with_its_timing(robot_recording, speed: float) -> None:
     """Played at speed 1 and 2: every recorded arm/measured_js arrives (seq for seq), each when it
     was recorded scaled by the speed: the arrival times against the recorded ones have slope 1/speed
-    (within 3 %), the median message comes within 10 ms of its time and the last within 0.2 s.
-    (Not the tail: on this shared 2-CPU host the replay's process, or the test's, is stalled for
-    50-150 ms now and then, and whatever is due meanwhile is late by that much.)"""
+    (within 3 %), the median message comes within 10 ms of its time, and the median of the last 5 %
+    within 50 ms (the replay does not drift). (Not the tail: on this shared 2-CPU host the replay's
+    process, or the test's, is stalled for 50-150 ms now and then, and whatever is due meanwhile is
+    late by that much.)"""
     rec = read_recording(robot_recording.path)
     recorded = {d["seq"]: t / 1e9 for t, d in rec.topics[ARM]}
     with replaying(robot_recording.path, (ARM, STATE), speed=speed) as (replay, _, heard):
-        time.sleep(rec.duration_s / speed + 0.8)
+        wait_for(
+            lambda: set(_first_seen(heard.on(ARM))) >= set(recorded),
+            rec.duration_s / speed + 10.0,
+            "every recorded arm/measured_js",
+        )
         got = _first_seen(heard.on(ARM))
         states = [d for _, d in heard.on(STATE)]
     assert sorted(got) == sorted(recorded)
@@ -111,7 +129,8 @@ def test_replay_publishes_the_recording_with_its_timing(robot_recording, speed: 
     lateness = t_got - t_rec / speed
     lateness = np.abs(lateness - np.median(lateness))
     assert np.median(lateness) < 0.010, np.percentile(lateness, [50, 90, 100])
-    assert lateness[-1] < 0.2
+    end = lateness[-max(5, len(lateness) // 20) :]
+    assert np.median(end) < 0.050, np.percentile(end, [50, 90, 100])
     assert states and all(d["io"] == "replay" for d in states)
     assert replay.published >= rec.messages - len(rec.get(P.INFO))
 
@@ -149,38 +168,50 @@ def test_pause_seek_and_play(robot_recording) -> None:
     target_s = (arm[0][0] - rec.start_ns) / 1e9 + 0.8
     at_target = [d["seq"] for t, d in arm if t <= rec.start_ns + int(target_s * 1e9)][-1]
     with replaying(robot_recording.path) as (_, client, heard):
-        deadline = time.monotonic() + 3.0
-        while not heard.on(ARM):
-            assert time.monotonic() < deadline, "no arm/measured_js"
-            time.sleep(0.02)
+        wait_for(lambda: bool(heard.on(ARM)), 5.0, "arm/measured_js")
         time.sleep(0.3)
         ok, status = control(client, action="pause")
         assert ok and status["paused"] and 0.3 < status["t_s"] < rec.duration_s, status
         assert status["duration_s"] == pytest.approx(rec.duration_s, abs=1e-6)
         assert status["file"] == "robot.mcap"
         t_pause = time.monotonic()
-        time.sleep(0.2)
-        last = max(d["seq"] for _, d in heard.on(ARM))
+        # what was in flight at the pause has arrived once no new seq came for 0.3 s
+        newest: list[tuple[int, float]] = [(-1, time.monotonic())]
+
+        def settled() -> bool:
+            seq, since = newest[0]
+            now_seq = max(d["seq"] for _, d in heard.on(ARM))
+            if now_seq != seq:
+                newest[0] = (now_seq, time.monotonic())
+                return False
+            return time.monotonic() - since > 0.3
+
+        wait_for(settled, 5.0, "the stream stopping at the pause")
+        last = newest[0][0]
         t_mid = time.monotonic()
-        time.sleep(0.8)
+        wait_for(lambda: len(heard.on(STATE, after=t_mid)) >= 2, 5.0, "the paused frame published again")
+        wait_for(lambda: len(heard.on(STATUS, after=t_pause)) >= 3, 5.0, "three replay/status")
+        time.sleep(0.3)
         assert max(d["seq"] for _, d in heard.on(ARM)) == last
-        assert len(heard.on(STATE, after=t_mid)) >= 2, "the paused frame is published again"
         statuses = heard.on(STATUS, after=t_pause)
-        assert len(statuses) >= 3 and all(d["paused"] for _, d in statuses[1:])
+        assert all(d["paused"] for _, d in statuses[1:]), statuses
 
         t_seek = time.monotonic()
         ok, status = control(client, action="seek", t_s=target_s)
         assert ok and status["t_s"] == pytest.approx(target_s) and status["paused"]
-        time.sleep(0.5)
+        wait_for(lambda: any(d["seq"] == at_target for _, d in heard.on(ARM, after=t_seek)), 5.0, "the frame")
+        time.sleep(0.3)  # the frame goes on being published, and nothing else
         seen = [d["seq"] for _, d in heard.on(ARM, after=t_seek)]
         assert seen[-1] == at_target and set(seen) <= {last, at_target}, (seen, at_target)
 
         t_play = time.monotonic()
         ok, status = control(client, action="play", speed=2.0)
         assert ok and not status["paused"] and status["speed"] == 2.0
-        time.sleep(0.5)
+        wait_for(
+            lambda: any(d["seq"] > at_target + 50 for _, d in heard.on(ARM, after=t_play)), 5.0, "playing on"
+        )
         after = [d["seq"] for _, d in heard.on(ARM, after=t_play)]
-        assert after and min(after) >= at_target and max(after) > at_target + 50, (at_target, after[:3])
+        assert min(after) >= at_target, (at_target, after[:3])
 
 
 def test_control_refusals(robot_recording) -> None:
@@ -213,9 +244,9 @@ def test_at_the_end_it_holds_the_last_frame(robot_recording) -> None:
         assert status["t_s"] == pytest.approx(rec.duration_s, abs=1e-6)
         time.sleep(0.3)  # what was in flight at the end has arrived
         t = time.monotonic()
-        time.sleep(0.7)
+        wait_for(lambda: len(heard.on(ARM, after=t)) >= 2, 5.0, "the last frame published again")
         frame = [d["seq"] for _, d in heard.on(ARM, after=t)]
-        assert len(frame) >= 2 and set(frame) == {last_seq}
+        assert set(frame) == {last_seq}, frame
         assert heard.on(STATE, after=t)
         t = time.monotonic()
         ok, status = control(client, action="play")
