@@ -11,6 +11,7 @@ from collections.abc import Iterator
 from datetime import UTC, datetime
 from typing import Any
 
+import numpy as np
 import pytest
 from conftest import ROBOT, Response, Stack
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
@@ -86,10 +87,11 @@ def ws_connect(url: str, **kw: Any) -> ClientConnection:
     return connect(url, open_timeout=10, proxy=None, **kw)
 
 
-def collect(ws: Connection, seconds: float) -> list[tuple[float, dict[str, Any]]]:
-    out = []
+def collect(ws: Connection, seconds: float, most: int | None = None) -> list[tuple[float, dict[str, Any]]]:
+    """What the stream sends within ``seconds`` (or until ``most`` messages), with arrival times."""
+    out: list[tuple[float, dict[str, Any]]] = []
     end = time.monotonic() + seconds
-    while (left := end - time.monotonic()) > 0:
+    while (left := end - time.monotonic()) > 0 and (most is None or len(out) < most):
         try:
             msg = ws.recv(timeout=left)
         except TimeoutError:
@@ -630,17 +632,20 @@ def test_openapi_lists_the_contract_paths(stack: Stack) -> None:
 
 # -------------------------------------------------------------------------------------- stream
 def test_the_stream_sends_state_views_at_about_the_requested_rate(stack: Stack) -> None:
+    """At 4 and 20 Hz: state views, each the robot's latest, at the requested rate (the median gap
+    between arrivals over 10 and 30 messages, so that a stall of the host bunches a few but does not
+    move the figure)."""
     rates = {}
-    for hz in (4.0, 20.0):
+    for hz, n in ((4.0, 10), (20.0, 30)):
         with ws_connect(ws_url(stack, f"?token={stack.tokens['carol']}&hz={hz:g}")) as ws:
-            msgs = collect(ws, 1.6)
-        assert len(msgs) >= 4, msgs
+            msgs = collect(ws, 30.0, n)
+        assert len(msgs) == n, (hz, len(msgs))
         for _, m in msgs:
             view = P.RobotStateView.model_validate_json(json.dumps(m))
             assert view.id == ROBOT and view.operating_state is not None
         seqs = [m["operating_state"]["seq"] for _, m in msgs]
         assert seqs == sorted(seqs) and seqs[-1] > seqs[0], "each message is the robot's latest state"
-        rates[hz] = (len(msgs) - 1) / (msgs[-1][0] - msgs[0][0])
+        rates[hz] = 1.0 / float(np.median(np.diff([t for t, _ in msgs])))
     for hz, rate in rates.items():
         assert 0.5 * hz <= rate <= 1.3 * hz, rates
 

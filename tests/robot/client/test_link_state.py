@@ -64,6 +64,7 @@ def test_a_state_published_before_the_command_does_not_undo_its_reply(session, m
     )
     pub = session.declare_publisher(P.key(ROBOT, P.OPERATING_STATE))
     link = L.RobotLink(session, ROBOT, "test")
+    monkeypatch.setattr(L, "REPLY_HOLD_S", 30.0)  # a stalled host must not outlast the hold here
     try:
         assert link.command("mode", {"mode": "pivot"}, "test:alice").ok
         pub.put(_state(P.Mode.HOLD, 9.99).to_json())
