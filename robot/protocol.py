@@ -2,7 +2,8 @@
 
 JSON payloads in SI units (radians, metres, newtons, seconds), each tagged with a Zenoh encoding
 ``application/json;pneuma.<message>/<version>``. What the robot publishes carries ``seq`` (a
-monotonic sequence number per key) and ``stamp`` (seconds, the robot's clock); a setpoint stream sent
+monotonic sequence number per key) and ``stamp`` (seconds, the robot's clock, when what it says was
+true: the control tick its snapshot was taken at, not the moment it was sent); a setpoint stream sent
 to it carries ``seq``. Names follow CRTK where CRTK has one (``measured_js``, ``setpoint_js``,
 ``measured_cp``, ``measured_cf``, ``servo_jp``, operating states and their commands).
 
@@ -142,7 +143,7 @@ class Message(BaseModel):
 
 class Published(Message):
     seq: int = Field(ge=0, description="Monotonic per key, from 0 at process start.")
-    stamp: Finite = Field(description="Robot clock, s.")
+    stamp: Finite = Field(description="Robot clock, s: when what the message says was true.")
 
 
 # -------------------------------------------------------------------------------- robot -> out
