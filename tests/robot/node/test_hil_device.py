@@ -22,6 +22,10 @@ import zenoh
 from pneuma.robot.node.config import client_config
 
 pytestmark = pytest.mark.slow
+RUN_S = 7.0
+"""The stream's length on the robot's clock: 2 s of insertion, then 5 s of pivot."""
+SCORED_FROM_S = 2.5
+"""Scored from here on the robot's clock, once the pivot is under way."""
 SLACK = ["--sensor-timeout-ms", "250", "--servo-timeout-ms", "250"]
 
 
@@ -70,21 +74,28 @@ def _cmd(s: zenoh.Session, verb: str, payload: dict[str, object] | None = None) 
 
 def _pivot_run(port: int) -> tuple[float, float]:
     """Enable, register the RCM, insert, pivot yaw/pitch 8 deg at 0.25 Hz; the rms and the median
-    absolute tracking error of the measured pivot (eq. (34)-(35)) against the robot's own setpoint,
-    in degrees."""
+    absolute tracking error of the measured pivot (eq. (34)-(35)) against the robot's own setpoint
+    at the same tick, in degrees.
+
+    The stream is timed on the robot's clock (the stamp of its latest measured state), not the wall
+    clock: a robot starved of CPU skips ticks and runs behind real time (45-90 % here under load),
+    and a wall-clock sinusoid would ask it for a faster pivot than the one this test scores."""
     s = zenoh.open(client_config(f"tcp/127.0.0.1:{port}"))
     try:
         token = s.liveliness().declare_token("pneuma/arm1/commanders/hil-test")
-        measured: list[tuple[float, list[float]]] = []
-        setpoint: list[tuple[float, list[float]]] = []
-        s.declare_subscriber(
-            "pneuma/arm1/pivot/measured_js",
-            lambda smp: measured.append((time.monotonic(), json.loads(smp.payload.to_bytes())["position"])),
-        )
-        s.declare_subscriber(
-            "pneuma/arm1/pivot/setpoint_js",
-            lambda smp: setpoint.append((time.monotonic(), json.loads(smp.payload.to_bytes())["position"])),
-        )
+        measured: list[tuple[float, list[float]]] = []  # (robot stamp, pivot)
+        setpoint: dict[float, list[float]] = {}  # robot stamp -> pivot setpoint
+
+        def on_measured(smp: zenoh.Sample) -> None:
+            m = json.loads(smp.payload.to_bytes())
+            measured.append((float(m["stamp"]), m["position"]))
+
+        def on_setpoint(smp: zenoh.Sample) -> None:
+            m = json.loads(smp.payload.to_bytes())
+            setpoint[float(m["stamp"])] = m["position"]
+
+        s.declare_subscriber("pneuma/arm1/pivot/measured_js", on_measured)
+        s.declare_subscriber("pneuma/arm1/pivot/setpoint_js", on_setpoint)
         states: list[dict[str, object]] = []
         events: list[dict[str, object]] = []
         s.declare_subscriber(
@@ -96,22 +107,23 @@ def _pivot_run(port: int) -> tuple[float, float]:
         assert _cmd(s, "enable")["ok"]
         assert _cmd(s, "home")["ok"]  # a vented start leaves the arm drooped
         time.sleep(1.5)
-        deadline = time.monotonic() + 8.0
-        registered = False
+        deadline = time.monotonic() + 30.0  # homing takes its time on the robot's clock, which may lag
+        registered, refusal = False, "no reply"
         while not registered and time.monotonic() < deadline:  # refused while the tool still moves
             for r in s.get("pneuma/arm1/cmd/register_rcm", payload=b"{}", timeout=3.0):
                 registered = r.ok is not None
+                if r.err is not None:
+                    refusal = json.loads(r.err.payload.to_bytes())["error"]
             time.sleep(0.1)
-        assert registered, states[-1] if states else "no state"
+        assert registered, f"register_rcm: {refusal}; {states[-1] if states else 'no state'}"
         assert _cmd(s, "mode", {"mode": "pivot"})["ok"]
         time.sleep(0.2)
-        start = list(measured[-1][1])
+        stamp0, start = measured[-1][0], list(measured[-1][1])
         pub = s.declare_publisher("pneuma/arm1/pivot/servo_jp")
         seq = 0
-        t0 = time.monotonic()
-        scored_from = t0 + 2.5
-        while time.monotonic() - t0 < 7.0:
-            t = time.monotonic() - t0
+        wall_deadline = time.monotonic() + 30.0
+        while (t := measured[-1][0] - stamp0) < RUN_S:
+            assert time.monotonic() < wall_deadline, f"the robot's clock reached only {t:.1f} s"
             depth = min(0.06, 0.03 * t)
             w = math.radians(8.0) * math.sin(2 * math.pi * 0.25 * max(t - 2.0, 0.0))
             pub.put(json.dumps({"seq": seq, "position": [start[0] + w, start[1] + w, depth, start[3]]}))
@@ -121,19 +133,14 @@ def _pivot_run(port: int) -> tuple[float, float]:
         assert state["faults"] == [], state
         assert state["mode"] == "pivot", f"the stream was interrupted: {events}"
         _cmd(s, "pause")
-        yaw = np.degrees([p[0] - start[0] for _, p in setpoint])
-        assert yaw.max() - yaw.min() > 14.0, "the pivot setpoint did not follow the stream"
-        moved = np.degrees([p[0] - start[0] for t, p in measured if t > scored_from])
-        assert moved.max() - moved.min() > 12.0, "the arm did not pivot"
-        m = [(t, p) for t, p in measured if t > scored_from]
-        sp = np.array([p for _, p in setpoint])
-        sp_t = np.array([t for t, _ in setpoint])
-        errs = []
-        for t, p in m:
-            k = int(np.searchsorted(sp_t, t)) - 1
-            if k >= 0:
-                errs.append(np.degrees(np.array(p[:2]) - sp[k][:2]))
         token.undeclare()
+        scored = [(st, p) for st, p in list(measured) if st - stamp0 > SCORED_FROM_S]
+        yaw = np.degrees([sp[0] - start[0] for st, sp in list(setpoint.items()) if st > stamp0])
+        assert yaw.max() - yaw.min() > 14.0, "the pivot setpoint did not follow the stream"
+        moved = np.degrees([p[0] - start[0] for _, p in scored])
+        assert moved.max() - moved.min() > 12.0, "the arm did not pivot"
+        errs = [np.degrees(np.array(p[:2]) - setpoint[st][:2]) for st, p in scored if st in setpoint]
+        assert len(errs) > 0.5 * len(scored), f"{len(errs)} of {len(scored)} states paired with a setpoint"
         return float(np.sqrt(np.mean(np.square(errs)))), float(np.median(np.abs(errs)))
     finally:
         s.close()
@@ -158,13 +165,14 @@ def _best_of(device: bool, runs: int = 2) -> tuple[float, float]:
 
 
 MEDIAN_LIMIT_DEG = 3.0
-"""Through the board the tracking error follows this shared host's stalls, which delay the board's
-frames: 1.3-1.9 deg rms (1.1 median) on a quiet host, 2-6 rms (1.7 median, one run 8.5 rms) on a
-loaded one, for the same code. The median moves least; an arm standing still against the 8 deg
-sinusoid would be 5.7 deg off (median), one lagging it by a third of a second 3. The rms is printed;
-its figures belong in a benchmark, not in a bound here (`pneuma experiment pivot` measures the
-tracking itself, on the simulated clock). The in-process run shares the bound: in a full CI run it
-has reached 2.9 deg rms (1.6 median) for a loop that gives 0.9-1.5 rms on a quiet host."""
+"""Through the board the tracking error follows this shared host's stalls: the board's plant runs
+on the wall clock, so a starved robot's late or skipped ticks leave it driven by old valve commands.
+Measured with the stream on the robot's clock: 1.3 deg rms (0.7 median) on a quiet host, 2.5-3.6
+rms (1.4-1.9 median) beside one or two busy loops, for the same code. The median moves least; an
+arm standing still against the 8 deg sinusoid would be 5.7 deg off (median), one lagging it by a
+third of a second 3. In process the plant runs on the robot's clock, and the same runs gave 0.8
+rms (0.54-0.58 median) loaded or not. The rms is printed; the tracking itself is measured by
+`pneuma experiment pivot`, on the simulated clock."""
 
 
 def test_device_io_tracks_a_pivot_like_the_in_process_plant() -> None:
