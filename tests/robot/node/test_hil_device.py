@@ -19,7 +19,8 @@ import time
 import numpy as np
 import pytest
 import zenoh
-from pneuma.robot.node.config import client_config
+from pneuma.robot import protocol as P  # noqa: N812
+from pneuma.robot.client.zenoh_client import ZenohRobot
 
 pytestmark = pytest.mark.slow
 RUN_S = 7.0
@@ -64,14 +65,6 @@ def _stop(*procs: subprocess.Popen[str]) -> None:
             p.kill()
 
 
-def _cmd(s: zenoh.Session, verb: str, payload: dict[str, object] | None = None) -> dict[str, object]:
-    for r in s.get(f"pneuma/arm1/cmd/{verb}", payload=json.dumps(payload or {}), timeout=3.0):
-        if r.ok is not None:
-            return dict(json.loads(r.ok.payload.to_bytes()))
-        raise AssertionError(json.loads(r.err.payload.to_bytes())["error"])
-    raise AssertionError(f"no reply to {verb}")
-
-
 def _pivot_run(port: int) -> tuple[float, float]:
     """Enable, register the RCM, insert, pivot yaw/pitch 8 deg at 0.25 Hz; the rms and the median
     absolute tracking error of the measured pivot (eq. (34)-(35)) against the robot's own setpoint
@@ -80,9 +73,7 @@ def _pivot_run(port: int) -> tuple[float, float]:
     The stream is timed on the robot's clock (the stamp of its latest measured state), not the wall
     clock: a robot starved of CPU skips ticks and runs behind real time (45-90 % here under load),
     and a wall-clock sinusoid would ask it for a faster pivot than the one this test scores."""
-    s = zenoh.open(client_config(f"tcp/127.0.0.1:{port}"))
-    try:
-        token = s.liveliness().declare_token("pneuma/arm1/commanders/hil-test")
+    with ZenohRobot(endpoint=f"tcp/127.0.0.1:{port}", name="hil-test") as arm:
         measured: list[tuple[float, list[float]]] = []  # (robot stamp, pivot)
         setpoint: dict[float, list[float]] = {}  # robot stamp -> pivot setpoint
 
@@ -94,56 +85,34 @@ def _pivot_run(port: int) -> tuple[float, float]:
             m = json.loads(smp.payload.to_bytes())
             setpoint[float(m["stamp"])] = m["position"]
 
-        s.declare_subscriber("pneuma/arm1/pivot/measured_js", on_measured)
-        s.declare_subscriber("pneuma/arm1/pivot/setpoint_js", on_setpoint)
-        states: list[dict[str, object]] = []
-        events: list[dict[str, object]] = []
-        s.declare_subscriber(
-            "pneuma/arm1/events", lambda smp: events.append(json.loads(smp.payload.to_bytes()))
-        )
-        s.declare_subscriber(
-            "pneuma/arm1/operating_state", lambda smp: states.append(json.loads(smp.payload.to_bytes()))
-        )
-        assert _cmd(s, "enable")["ok"]
-        assert _cmd(s, "home")["ok"]  # a vented start leaves the arm drooped
-        time.sleep(1.5)
-        deadline = time.monotonic() + 30.0  # homing takes its time on the robot's clock, which may lag
-        registered, refusal = False, "no reply"
-        while not registered and time.monotonic() < deadline:  # refused while the tool still moves
-            for r in s.get("pneuma/arm1/cmd/register_rcm", payload=b"{}", timeout=3.0):
-                registered = r.ok is not None
-                if r.err is not None:
-                    refusal = json.loads(r.err.payload.to_bytes())["error"]
-            time.sleep(0.1)
-        assert registered, f"register_rcm: {refusal}; {states[-1] if states else 'no state'}"
-        assert _cmd(s, "mode", {"mode": "pivot"})["ok"]
+        arm.session.declare_subscriber("pneuma/arm1/pivot/measured_js", on_measured)
+        arm.session.declare_subscriber("pneuma/arm1/pivot/setpoint_js", on_setpoint)
+        arm.take_control()
+        arm.enable()
+        arm.home()  # a vented start leaves the arm drooped
+        arm.register_rcm(wait_still_s=30.0)  # the robot's clock, on which the tool comes to rest, may lag
+        arm.set_mode("pivot")
         time.sleep(0.2)
         stamp0, start = measured[-1][0], list(measured[-1][1])
-        pub = s.declare_publisher("pneuma/arm1/pivot/servo_jp")
-        seq = 0
         wall_deadline = time.monotonic() + 30.0
         while (t := measured[-1][0] - stamp0) < RUN_S:
             assert time.monotonic() < wall_deadline, f"the robot's clock reached only {t:.1f} s"
-            depth = min(0.06, 0.03 * t)
             w = math.radians(8.0) * math.sin(2 * math.pi * 0.25 * max(t - 2.0, 0.0))
-            pub.put(json.dumps({"seq": seq, "position": [start[0] + w, start[1] + w, depth, start[3]]}))
-            seq += 1
+            arm.servo_pivot(start[0] + w, start[1] + w, min(0.06, 0.03 * t), start[3])
             time.sleep(0.01)
-        state = states[-1]
-        assert state["faults"] == [], state
-        assert state["mode"] == "pivot", f"the stream was interrupted: {events}"
-        _cmd(s, "pause")
-        token.undeclare()
-        scored = [(st, p) for st, p in list(measured) if st - stamp0 > SCORED_FROM_S]
-        yaw = np.degrees([sp[0] - start[0] for st, sp in list(setpoint.items()) if st > stamp0])
-        assert yaw.max() - yaw.min() > 14.0, "the pivot setpoint did not follow the stream"
-        moved = np.degrees([p[0] - start[0] for _, p in scored])
-        assert moved.max() - moved.min() > 12.0, "the arm did not pivot"
-        errs = [np.degrees(np.array(p[:2]) - setpoint[st][:2]) for st, p in scored if st in setpoint]
-        assert len(errs) > 0.5 * len(scored), f"{len(errs)} of {len(scored)} states paired with a setpoint"
-        return float(np.sqrt(np.mean(np.square(errs)))), float(np.median(np.abs(errs)))
-    finally:
-        s.close()
+        st = arm.state().operating_state
+        assert st is not None and st.faults == [], st
+        assert st.mode == P.Mode.PIVOT, f"the stream was interrupted: {st.last_event}"
+        arm.pause()
+        arm.release_control()
+    scored = [(st, p) for st, p in measured if st - stamp0 > SCORED_FROM_S]
+    yaw = np.degrees([sp[0] - start[0] for st, sp in setpoint.items() if st > stamp0])
+    assert yaw.max() - yaw.min() > 14.0, "the pivot setpoint did not follow the stream"
+    moved = np.degrees([p[0] - start[0] for _, p in scored])
+    assert moved.max() - moved.min() > 12.0, "the arm did not pivot"
+    errs = [np.degrees(np.array(p[:2]) - setpoint[st][:2]) for st, p in scored if st in setpoint]
+    assert len(errs) > 0.5 * len(scored), f"{len(errs)} of {len(scored)} states paired with a setpoint"
+    return float(np.sqrt(np.mean(np.square(errs)))), float(np.median(np.abs(errs)))
 
 
 def _measure(device: bool) -> tuple[float, float]:
