@@ -118,6 +118,9 @@ def test_replay_publishes_the_recording_with_its_timing(robot_recording, speed: 
             rec.duration_s / speed + 10.0,
             "every recorded arm/measured_js",
         )
+        # the recording's last messages of other keys may come just after its last arm/measured_js
+        expected = rec.messages - len(rec.get(P.INFO))
+        wait_for(lambda: replay.published >= expected, 10.0, f"the replay to publish {expected} messages")
         got = _first_seen(heard.on(ARM))
         states = [d for _, d in heard.on(STATE)]
     assert sorted(got) == sorted(recorded)
@@ -132,7 +135,7 @@ def test_replay_publishes_the_recording_with_its_timing(robot_recording, speed: 
     end = lateness[-max(5, len(lateness) // 20) :]
     assert np.median(end) < 0.050, np.percentile(end, [50, 90, 100])
     assert states and all(d["io"] == "replay" for d in states)
-    assert replay.published >= rec.messages - len(rec.get(P.INFO))
+    assert replay.published >= expected
 
 
 def test_replay_answers_info_and_refuses_commands(robot_recording) -> None:
