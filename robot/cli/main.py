@@ -21,13 +21,13 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "robot": ("pneuma.robot.cli.robot_cmd", "run the robot process (controllers, safety, Zenoh)"),
     "sim-device": ("pneuma.robot.cli.sim_device_cmd", "run the simulated plant as an IO board on Zenoh"),
     "bench": ("pneuma.robot.cli.bench_cmd", "run a benchmark (sim: the plant's speed and accuracy)"),
-    "server": ("pneuma.server.cli.server_cmd", "run the console: viser scene and HTTP API for every robot"),
-    "up": ("pneuma.server.cli.up_cmd", "start a simulated robot and the console, and print their URLs"),
-    "token": ("pneuma.server.cli.token_cmd", "make, list or revoke a console access token"),
+    "server": ("pneuma.robot.cli.server_cmd", "run the console: viser scene and HTTP API for every robot"),
+    "up": ("pneuma.robot.cli.up_cmd", "start a simulated robot and the console, and print their URLs"),
+    "token": ("pneuma.robot.cli.token_cmd", "make, list or revoke a console access token"),
     "record": ("pneuma.robot.cli.record_cmd", "record everything a robot publishes into an MCAP file"),
     "replay": ("pneuma.robot.cli.replay_cmd", "play a recording back on Zenoh as if it were the robot"),
     "report": ("pneuma.robot.cli.report_cmd", "write a self-contained HTML report of a recording"),
-    "demo": ("pneuma.server.cli.demo_cmd", "run a scripted demo session (against a console, or its own)"),
+    "demo": ("pneuma.robot.cli.demo_cmd", "run a scripted demo session (against a console, or its own)"),
 }
 
 

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 from pneuma.robot.errors import ParameterError
 
 if TYPE_CHECKING:
-    from pneuma.server.cli.up_cmd import Stack
+    from pneuma.robot.cli.up_cmd import Stack
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -101,9 +101,9 @@ def _start_console(port: int, endpoint: str, robot_id: str) -> Stack:
     """A ``pneuma server`` on the replay, as ``pneuma up`` starts one on a robot."""
     import time
 
+    from pneuma.robot.cli.up_cmd import READY_TIMEOUT_S, Child, _wait_console
+    from pneuma.robot.cli.up_cmd import Stack as ConsoleStack
     from pneuma.server.access.tokens import TokenStore
-    from pneuma.server.cli.up_cmd import READY_TIMEOUT_S, Child, _wait_console
-    from pneuma.server.cli.up_cmd import Stack as ConsoleStack
     from pneuma.server.home import tokens_path
     from pneuma.server.service import check_port_free
 

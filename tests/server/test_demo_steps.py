@@ -13,8 +13,8 @@ import pytest
 from pneuma.robot import protocol as P  # noqa: N812
 from pneuma.robot.client.base import Robot
 from pneuma.robot.errors import ParameterError
-from pneuma.server.cli.demo_cmd import SESSIONS_DIR, resolve, shipped
 from pneuma.server.demos import steps as S  # noqa: N812
+from pneuma.server.demos.catalog import SESSIONS_DIR, resolve, shipped
 from pneuma.server.demos.expr import compile_expr, evaluate, readings
 from pneuma.server.demos.runner import RobotClock, Runner, SessionFailedError, StepFailedError
 

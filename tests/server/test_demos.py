@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 from conftest import ROBOT, Stack, free_port
-from pneuma.server.cli.demo_cmd import shipped
+from pneuma.server.demos.catalog import shipped
 from pneuma.server.demos.steps import load_session
 
 DEMO = [sys.executable, "-m", "pneuma.robot.cli.main", "demo"]

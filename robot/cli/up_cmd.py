@@ -27,7 +27,7 @@ READY_TIMEOUT_S = 30.0
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from pneuma.robot.cli.robot_cmd import add_calibration_option
-    from pneuma.server.cli.server_cmd import DEFAULT_PORT
+    from pneuma.robot.cli.server_cmd import DEFAULT_PORT
 
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"HTTP port (default {DEFAULT_PORT})")
     p.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)")

@@ -6,8 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-SESSIONS_DIR = Path(__file__).resolve().parent.parent / "demos" / "sessions"
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("name", nargs="?", help="a shipped session (see --list) or a session file (.toml)")
@@ -25,21 +23,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--keep", action="store_true", help="without --url: keep the robot and console running after"
     )
-
-
-def shipped() -> dict[str, Path]:
-    return {f.stem: f for f in sorted(SESSIONS_DIR.glob("*.toml"))}
-
-
-def resolve(name: str) -> Path:
-    from pneuma.robot.errors import ParameterError
-
-    if name.endswith(".toml"):
-        return Path(name)
-    found = shipped().get(name)
-    if found is None:
-        raise ParameterError(f"no session {name!r}; shipped: {', '.join(shipped())} (or give a .toml file)")
-    return found
 
 
 class _Recording:
@@ -82,6 +65,7 @@ def _stop_on_sigterm() -> None:
 def run(args: argparse.Namespace) -> int:
     from pneuma.robot.client import connect
     from pneuma.robot.errors import ParameterError
+    from pneuma.server.demos.catalog import resolve, shipped
     from pneuma.server.demos.runner import Runner, SessionFailedError
     from pneuma.server.demos.steps import load_session
 
@@ -99,8 +83,8 @@ def run(args: argparse.Namespace) -> int:
         url, token = args.url, args.token
         endpoint = args.zenoh or "tcp/127.0.0.1:7447"
     else:
+        from pneuma.robot.cli.up_cmd import start_stack
         from pneuma.robot.node.config import DEFAULT_ENDPOINT
-        from pneuma.server.cli.up_cmd import start_stack
         from pneuma.server.service import check_port_free
 
         check_port_free("127.0.0.1", args.port)

@@ -1,1 +1,0 @@
-"""The console's commands: pneuma server, pneuma up, pneuma token."""
