@@ -1,0 +1,209 @@
+"""Every message that crosses Zenoh, and every key it travels on: the robot's wire contract.
+
+JSON payloads in SI units (radians, metres, newtons, seconds), each tagged with a Zenoh encoding
+``application/json;pneuma.<message>/<version>``. What the robot publishes carries ``seq`` (a
+monotonic sequence number per key) and ``stamp`` (seconds, the robot's clock, when what it says was
+true: the control tick its snapshot was taken at, not the moment it was sent); a setpoint stream sent
+to it carries ``seq``. Names follow CRTK where CRTK has one (``measured_js``, ``setpoint_js``,
+``measured_cp``, ``measured_cf``, ``servo_jp``, operating states and their commands).
+
+Inbound messages are validated strictly: unknown fields, wrong types, NaN or infinite numbers and
+out-of-range values are refused with a message that says what was wrong and what is valid.
+
+Keys (``<id>`` is the robot's id, e.g. ``arm1``):
+
+=================================  =========  ==============================================
+key                                direction  message
+=================================  =========  ==============================================
+pneuma/<id>/alive                  liveliness present while the robot process runs
+pneuma/<id>/operating_state        robot ->   OperatingState
+pneuma/<id>/arm/measured_js        robot ->   JointState (q0..q5)
+pneuma/<id>/arm/setpoint_js        robot ->   JointState
+pneuma/<id>/tool/measured_cp       robot ->   CartesianPose (tool tip in ``base``)
+pneuma/<id>/rcm/measured_cp        robot ->   RcmState
+pneuma/<id>/pivot/measured_js      robot ->   PivotState [yaw, pitch, depth, roll]
+pneuma/<id>/pivot/setpoint_js      robot ->   PivotState
+pneuma/<id>/forceps/measured_js    robot ->   JointState (q1, q2, q3 of seed 000)
+pneuma/<id>/forceps/measured_cf    robot ->   ForcepsWrench
+pneuma/<id>/grasp/measured_cf      robot ->   GraspTorque
+pneuma/<id>/pressures              robot ->   Pressures (chambers, gauge)
+pneuma/<id>/sim/truth              robot ->   SimTruth (simulated IO only)
+pneuma/<id>/timing                 robot ->   Timing
+pneuma/<id>/events                 robot ->   Event (refusals, dropped messages, timeouts)
+pneuma/<id>/command_log            robot ->   CommandLog (every command, who sent it, its result)
+pneuma/<id>/info                   queryable  RobotInfo (limits, instrument, URDF)
+pneuma/<id>/pivot/servo_jp         -> robot   ServoPivot (a stream)
+pneuma/<id>/cmd/<verb>             queryable  see COMMANDS; replies Reply
+pneuma/<id>/commanders/<name>      liveliness a commander's presence (console, script)
+pneuma/<id>/replay/control         queryable  ReplayControl; replies ReplayStatus (``pneuma replay`` only)
+pneuma/<id>/replay/status          replay ->  ReplayStatus, ~5 Hz (``pneuma replay`` only)
+=================================  =========  ==============================================
+
+A command query may carry an attachment: the UTF-8 name of who sent it (``console:alice``), which the
+robot repeats in its ``command_log``.
+
+The HTTP API of the console (``pneuma server``) speaks the same messages plus the request and response
+bodies of :mod:`.console_api`.
+"""
+
+from __future__ import annotations
+
+from pneuma.robot.protocol.console_api import (
+    ApiError,
+    CommandResult,
+    LeaseInfo,
+    LeaseRequest,
+    PivotNudge,
+    PivotSetpoint,
+    RecordingStatus,
+    RobotStateView,
+    RobotSummary,
+)
+from pneuma.robot.protocol.decoding import (
+    ProtocolError,
+    decode,
+    describe_validation,
+    finite,
+)
+from pneuma.robot.protocol.keys import (
+    ALIVE,
+    ALIVE_WILDCARD,
+    ARM_MEASURED_JS,
+    ARM_SETPOINT_JS,
+    CMD,
+    COMMAND_LOG,
+    COMMANDERS,
+    EVENTS,
+    FORCEPS_MEASURED_CF,
+    FORCEPS_MEASURED_JS,
+    GRASP_MEASURED_CF,
+    INFO,
+    OPERATING_STATE,
+    PIVOT_MEASURED_JS,
+    PIVOT_SERVO_JP,
+    PIVOT_SETPOINT_JS,
+    PREFIX,
+    PRESSURES,
+    RCM_MEASURED_CP,
+    SCHEMA_VERSION,
+    SIM_TRUTH,
+    TIMING,
+    TOOL_MEASURED_CP,
+    check_robot_id,
+    encoding_name,
+    key,
+)
+from pneuma.robot.protocol.messages import (
+    COMMANDS,
+    CartesianPose,
+    CommandLog,
+    Empty,
+    Event,
+    Finite,
+    ForcepsCmd,
+    ForcepsWrench,
+    GraspTorque,
+    GripCmd,
+    HandGuideForceCmd,
+    HapticGainCmd,
+    Instrument,
+    JigCmd,
+    JointState,
+    Message,
+    Mode,
+    ModeCmd,
+    OperatingState,
+    PivotLimits,
+    PivotState,
+    Pressures,
+    Published,
+    RcmState,
+    Reply,
+    RobotInfo,
+    ServoPivot,
+    SimTruth,
+    State,
+    Timing,
+)
+from pneuma.robot.protocol.replay import (
+    REPLAY_CONTROL,
+    REPLAY_STATUS,
+    ReplayControl,
+    ReplayStatus,
+)
+
+__all__ = [
+    "ALIVE",
+    "ALIVE_WILDCARD",
+    "ARM_MEASURED_JS",
+    "ARM_SETPOINT_JS",
+    "CMD",
+    "COMMANDERS",
+    "COMMANDS",
+    "COMMAND_LOG",
+    "EVENTS",
+    "FORCEPS_MEASURED_CF",
+    "FORCEPS_MEASURED_JS",
+    "GRASP_MEASURED_CF",
+    "INFO",
+    "OPERATING_STATE",
+    "PIVOT_MEASURED_JS",
+    "PIVOT_SERVO_JP",
+    "PIVOT_SETPOINT_JS",
+    "PREFIX",
+    "PRESSURES",
+    "RCM_MEASURED_CP",
+    "REPLAY_CONTROL",
+    "REPLAY_STATUS",
+    "SCHEMA_VERSION",
+    "SIM_TRUTH",
+    "TIMING",
+    "TOOL_MEASURED_CP",
+    "ApiError",
+    "CartesianPose",
+    "CommandLog",
+    "CommandResult",
+    "Empty",
+    "Event",
+    "Finite",
+    "ForcepsCmd",
+    "ForcepsWrench",
+    "GraspTorque",
+    "GripCmd",
+    "HandGuideForceCmd",
+    "HapticGainCmd",
+    "Instrument",
+    "JigCmd",
+    "JointState",
+    "LeaseInfo",
+    "LeaseRequest",
+    "Message",
+    "Mode",
+    "ModeCmd",
+    "OperatingState",
+    "PivotLimits",
+    "PivotNudge",
+    "PivotSetpoint",
+    "PivotState",
+    "Pressures",
+    "ProtocolError",
+    "Published",
+    "RcmState",
+    "RecordingStatus",
+    "ReplayControl",
+    "ReplayStatus",
+    "Reply",
+    "RobotInfo",
+    "RobotStateView",
+    "RobotSummary",
+    "ServoPivot",
+    "SimTruth",
+    "State",
+    "Timing",
+    "check_robot_id",
+    "decode",
+    "describe_validation",
+    "encoding_name",
+    "finite",
+    "key",
+]

@@ -1,0 +1,109 @@
+"""The console's HTTP API (``pneuma server``): its request and response bodies."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pneuma.robot.protocol.messages import Finite, Instrument, Message, Mode, OperatingState, State
+from pydantic import Field
+
+
+# ------------------------------------------------------------------------ HTTP request bodies
+class PivotSetpoint(Message):
+    """``PUT /api/robots/{id}/pivot``: a pivot target about the registered RCM."""
+
+    yaw_rad: Finite
+    pitch_rad: Finite
+    depth_m: Finite
+    roll_rad: Finite = 0.0
+
+    def as_list(self) -> list[float]:
+        return [self.yaw_rad, self.pitch_rad, self.depth_m, self.roll_rad]
+
+
+class PivotNudge(Message):
+    """``POST /api/robots/{id}/pivot/nudge``: move the pivot target by these amounts."""
+
+    d_yaw_rad: Finite = Field(default=0.0, ge=-0.2, le=0.2)
+    d_pitch_rad: Finite = Field(default=0.0, ge=-0.2, le=0.2)
+    d_depth_m: Finite = Field(default=0.0, ge=-0.02, le=0.02)
+    d_roll_rad: Finite = Field(default=0.0, ge=-0.2, le=0.2)
+
+    def as_list(self) -> list[float]:
+        return [self.d_yaw_rad, self.d_pitch_rad, self.d_depth_m, self.d_roll_rad]
+
+
+class LeaseRequest(Message):
+    """``POST /api/robots/{id}/lease``: take control; ``takeover`` takes it from another holder."""
+
+    takeover: bool = False
+
+
+# ----------------------------------------------------------------------- HTTP response bodies
+class LeaseInfo(Message):
+    holder: str | None
+    """Who holds control (a token's name), or null."""
+    via: Literal["api", "browser"] | None = None
+    since_s: Finite | None = None
+    """Seconds since it was taken."""
+    expires_in_s: Finite | None = None
+    """An API lease lapses after this long without a command from its holder."""
+
+
+class RobotSummary(Message):
+    id: str
+    online: bool
+    io: Literal["sim", "device", "replay"] | None
+    instrument: Instrument | None
+    state: State | None
+    mode: Mode | None
+    lease: LeaseInfo
+    operator_url: str
+    monitor_url: str
+
+
+class RobotStateView(Message):
+    """``GET /api/robots/{id}/state`` and each message of its stream."""
+
+    id: str
+    online: bool
+    age_s: Finite | None
+    """Seconds since the robot's operating state was last heard (null: never)."""
+    operating_state: OperatingState | None
+    arm_js: list[Finite] | None
+    forceps_js: list[Finite] | None
+    tool_position_m: list[Finite] | None
+    rcm_m: list[Finite] | None
+    pivot_measured: list[Finite] | None
+    pivot_setpoint: list[Finite] | None
+    rcm_error_m: Finite | None
+    tip_force_n: list[Finite] | None
+    grasp_force_n: Finite | None
+    grasp_torque_nm: Finite | None
+    displayed_torque_nm: Finite | None = None
+    """The torque the master handle displays: beta x the estimate (seed 001 eq. (22))."""
+    true_tip_force_n: list[Finite] | None
+    """The simulation's true jig force, when simulated."""
+    lease: LeaseInfo
+    console_target: list[Finite] | None
+    """The pivot target the console streams, [yaw, pitch, depth, roll]."""
+
+
+class CommandResult(Message):
+    ok: bool
+    command: str
+    error: str | None = None
+    state: OperatingState | None = None
+
+
+class RecordingStatus(Message):
+    """``/api/robots/{id}/recording``: whether the console records the robot, and where."""
+
+    recording: bool
+    path: str | None = None
+    messages: int | None = None
+    seconds: Finite | None = None
+
+
+class ApiError(Message):
+    detail: str
