@@ -9,16 +9,24 @@ import json
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "target",
-        choices=["sim", "console"],
-        help="what to measure: sim = the plant simulator; console = pneuma up's start, API, scene, monitors",
+        choices=["sim", "robot", "console"],
+        help="what to measure: sim = the plant simulator; robot = a pneuma robot process's CPU share "
+        "and loop timing, idle and pivot-streaming, at 1 and 2 kHz; console = pneuma up's start, API, "
+        "scene, monitors",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--repeats", type=int, default=5, help="timed repeats (median reported)")
+    p.add_argument("--repeats", type=int, default=5, help="timed repeats (median reported; sim, console)")
+    p.add_argument("--runs", type=int, default=3, help="robot: fresh robot processes per case (default 3)")
+    p.add_argument(
+        "--window", type=float, default=4.0, help="robot: seconds measured per case and run (default 4)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     if args.target == "console":
         return _console(args)
+    if args.target == "robot":
+        return _robot(args)
     from pneuma.sim import bench
 
     if args.repeats < 1:
@@ -58,4 +66,24 @@ def _console(args: argparse.Namespace) -> int:
         f"robot_p99_ms     {r.robot_p99_lateness_ms:8.2f} ms loop lateness "
         f"({r.robot_p99_lateness_with_monitors_ms:.2f} with {r.monitors} monitors: x{ratio:.2f})"
     )
+    return 0
+
+
+def _robot(args: argparse.Namespace) -> int:
+    from pneuma.robot.errors import ParameterError
+    from pneuma.robot.node import bench
+
+    if args.runs < 1:
+        raise ParameterError(f"--runs {args.runs}: at least 1")
+    if args.window < 1.0:
+        raise ParameterError(
+            f"--window {args.window}: at least 1 s (the robot publishes its timing every 0.5 s)"
+        )
+    out = bench.progress_to_stderr if args.json else print
+    result = bench.run(runs=args.runs, window_s=args.window, out=out)
+    if args.json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return 0
+    for line in bench.table(result):
+        print(line)
     return 0
