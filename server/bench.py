@@ -95,7 +95,7 @@ def _scene_hz(up: _Up, seconds: float) -> tuple[float, float]:
     b = up.call("GET", "/api/stats")["arm1"]
     hz = (b["scene_frames"] - a["scene_frames"]) / (time.monotonic() - t0)
     timing = b.get("robot_timing") or {}
-    return hz, 1e3 * float(timing.get("p99_lateness_s", float("nan")))
+    return hz, 1e3 * float(timing.get("lateness_p99_s", float("nan")))
 
 
 def _monitors(up: _Up, n: int, stop: threading.Event) -> list[threading.Thread]:

@@ -3,7 +3,8 @@
 One Zenoh session for the whole console. Each robot found by its liveliness token (``pneuma/*/alive``)
 gets a link (``robot/client/link.py``): its latest messages, its info, its commands, and the console's
 commander token, declared while someone holds the robot's lease. One thread streams every link's
-pivot target at ``STREAM_HZ``.
+pivot target at ``STREAM_HZ``. Commands and the stream are signed with each robot's commander
+credential, found by the bridge's :class:`CredentialRing`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.robot.client.link import STREAM_HZ, RobotLink
+from pneuma.robot.node.auth import CredentialRing
 
 __all__ = ["Bridge", "RobotLink"]
 
@@ -26,8 +28,10 @@ __all__ = ["Bridge", "RobotLink"]
 class Bridge:
     """Every robot the console can see, found and lost by liveliness."""
 
-    def __init__(self, session: zenoh.Session) -> None:
+    def __init__(self, session: zenoh.Session, credentials: CredentialRing | None = None) -> None:
+        """``credentials``: where each robot's commander credential is (default: ``PNEUMA_HOME``)."""
         self.session = session
+        self.credentials = credentials or CredentialRing()
         self.links: dict[str, RobotLink] = {}
         self._lock = threading.Lock()
         self.commander_name = f"console-{socket.gethostname()}-{os.getpid()}"
@@ -59,7 +63,7 @@ class Bridge:
             link = self.links.get(robot_id)
             new = link is None
             if link is None:
-                link = RobotLink(self.session, robot_id, self.commander_name)
+                link = RobotLink(self.session, robot_id, self.commander_name, self.credentials)
                 self.links[robot_id] = link
             link.online = True
         # the info query must not run in Zenoh's callback thread

@@ -20,6 +20,7 @@ import zenoh
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.robot.model import pivot as pv
 from pneuma.robot.model.params import NOMINAL, PivotParams
+from pneuma.robot.node.auth import CredentialRing
 from pneuma.server.access.audit import AuditLog
 from pneuma.server.access.lease import LeaseTable, Via
 from pneuma.server.access.tokens import Identity, TokenStore
@@ -79,8 +80,10 @@ class Console:
         audit: AuditLog,
         clock: Callable[[], float] = time.monotonic,
         recordings_dir: Path = Path("."),
+        credentials: CredentialRing | None = None,
     ) -> None:
-        self.bridge = Bridge(session)
+        """``credentials``: the robots' commander credentials (default: under ``PNEUMA_HOME``)."""
+        self.bridge = Bridge(session, credentials)
         self.tokens = tokens
         self.audit = audit
         self.leases = LeaseTable(clock)

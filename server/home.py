@@ -3,15 +3,11 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
+from pneuma.robot.home import pneuma_home
 
-def pneuma_home() -> Path:
-    raw = os.environ.get("PNEUMA_HOME")
-    home = Path(raw).expanduser() if raw else Path.home() / ".pneuma"
-    home.mkdir(parents=True, exist_ok=True, mode=0o700)
-    return home
+__all__ = ["audit_path", "pneuma_home", "recordings_dir", "tokens_path"]
 
 
 def tokens_path(home: Path | None = None) -> Path:

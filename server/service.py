@@ -13,6 +13,7 @@ import uvicorn
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.robot.errors import ParameterError
+from pneuma.robot.node.auth import CredentialRing
 from pneuma.robot.node.config import DEFAULT_ENDPOINT
 from pneuma.server.access.audit import AuditLog
 from pneuma.server.access.tokens import TokenStore
@@ -113,9 +114,15 @@ class Service:
 
 
 def build(
-    connect: list[str] | None = None, config_file: Path | None = None, home: Path | None = None
+    connect: list[str] | None = None,
+    config_file: Path | None = None,
+    home: Path | None = None,
+    robot_credentials: list[Path] | None = None,
 ) -> Service:
+    """``robot_credentials``: commander credential files (each names its robot); a robot without
+    one is commanded with ``PNEUMA_HOME/robots/<id>/commander.key`` (its own, if it runs here)."""
     home = home or pneuma_home()
+    credentials = CredentialRing(robot_credentials, home)  # a given file unreadable: refused now
     try:
         session = zenoh.open(zenoh_config(connect or [DEFAULT_ENDPOINT], config_file))
     except zenoh.ZError as exc:
@@ -125,6 +132,7 @@ def build(
         TokenStore(tokens_path(home)),
         AuditLog(audit_path(home)),
         recordings_dir=recordings_dir(home),
+        credentials=credentials,
     )
     service = Service(session, console)
     console.lease_listeners.append(service.on_lease)

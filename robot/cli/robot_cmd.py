@@ -22,6 +22,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="sim: the plant in process (default); device: an IO board over Zenoh",
     )
     p.add_argument("--rate-hz", type=float, default=1000.0, help="control rate (default 1000)")
+    p.add_argument(
+        "--credential",
+        type=Path,
+        metavar="FILE",
+        help="the commander credential commands must be signed with (default: "
+        "PNEUMA_HOME/robots/<id>/commander.key, issued the first time; mode 0600)",
+    )
     p.add_argument("--zenoh-config", type=Path, help="a Zenoh config file (routers, other machines, TLS)")
     p.add_argument(
         "--listen", metavar="ENDPOINT", help="listen endpoint (default tcp/127.0.0.1:7447, loopback only)"
@@ -89,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
     import zenoh
     from pneuma.robot.model.params import NOMINAL
     from pneuma.robot.node.config import DEFAULT_ENDPOINT, robot_config
+    from pneuma.robot.node.credential import load_or_issue
     from pneuma.robot.node.node import RobotNode
     from pneuma.robot.protocol import Instrument, check_robot_id
     from pneuma.robot.runtime.core import RobotCore
@@ -102,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise ParameterError(str(exc)) from None
     calibrations = load_calibrations(args.calibration)
+    credential, issued = load_or_issue(args.id, args.credential)  # refused if others may read it
     if not 1.0 <= args.publish_hz <= args.rate_hz:
         raise ParameterError(f"--publish-hz {args.publish_hz} outside [1, rate {args.rate_hz}]")
     if args.zenoh_config is not None and not args.zenoh_config.is_file():
@@ -126,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     core = RobotCore(
         io, params, instrument=Instrument(args.instrument), rate_hz=args.rate_hz, calibrations=calibrations
     )
-    node = RobotNode(core, args.id, session, pacer, publish_hz=args.publish_hz)
+    node = RobotNode(core, args.id, session, pacer, credential, publish_hz=args.publish_hz)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
@@ -135,6 +144,10 @@ def run(args: argparse.Namespace) -> int:
     node.start()
     for kind, source in core.calibrations.items():
         print(f"pneuma robot {args.id}: {kind} from {source}", flush=True)
+    print(
+        f"pneuma robot {args.id}: commander credential {credential.path}{' (issued)' if issued else ''}",
+        flush=True,
+    )
     print(
         f"pneuma robot {args.id}: ready ({io.kind} IO, {args.instrument}, {args.rate_hz:g} Hz, "
         f"zenoh on {args.listen or (DEFAULT_ENDPOINT if args.zenoh_config is None else args.zenoh_config)})",

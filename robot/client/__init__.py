@@ -12,6 +12,8 @@ with connect("http://127.0.0.1:8000", token=TOKEN) as arm:   # or connect(zenoh=
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from pneuma.robot.client.base import (
     AccessError,
     ClientError,
@@ -38,8 +40,11 @@ def connect(
     robot_id: str = "arm1",
     zenoh: str | None = None,
     name: str = "script",
+    credential: Path | str | None = None,
 ) -> Robot:
-    """A console at ``url`` (with its ``token``), or, with ``zenoh=ENDPOINT``, the robot directly."""
+    """A console at ``url`` (with its ``token``), or, with ``zenoh=ENDPOINT``, the robot directly,
+    commanding it with its commander ``credential`` (default: the file ``pneuma robot`` keeps under
+    ``PNEUMA_HOME``)."""
     if url is not None:
         if token is None:
             raise ClientError("a console needs a token (pneuma token --role operator)")
@@ -48,4 +53,5 @@ def connect(
         return ConsoleRobot(url, token, robot_id)
     from pneuma.robot.client.zenoh_client import ZenohRobot
 
-    return ZenohRobot(robot_id, zenoh or "tcp/127.0.0.1:7447", name)
+    path = None if credential is None else Path(credential)
+    return ZenohRobot(robot_id, zenoh or "tcp/127.0.0.1:7447", name, credential=path)

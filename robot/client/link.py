@@ -5,6 +5,11 @@ costs little. A pivot target set with :attr:`RobotLink.target` is sent on ``pivo
 :meth:`RobotLink.stream_once`, which the owner calls at ``STREAM_HZ`` while the robot is in pivot mode
 (the robot's servo watchdog needs a live stream). The commander liveliness token tells the robot
 someone is there; it holds when the token goes.
+
+Commands and setpoints carry the commander's authenticator, signed with the robot's commander
+credential (``robot/node/auth.py``): a command as the name it is sent for (``console:alice``), the
+pivot stream as the link's commander name. Without a credential they are sent unsigned, and the
+robot refuses them; reading needs none.
 """
 
 from __future__ import annotations
@@ -20,6 +25,8 @@ from typing import Any, TypeVar
 
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
+from pneuma.robot.node.auth import CredentialRing, Signer
+from pneuma.robot.node.credential import Credential
 
 STREAM_HZ = 100.0
 """Rate of the pivot stream: twice the robot's 50 ms servo watchdog, with margin for host stalls."""
@@ -44,10 +51,20 @@ class CommandOutcome:
 class RobotLink:
     """One robot: its latest messages, its info, its commands and the console's pivot stream."""
 
-    def __init__(self, session: zenoh.Session, robot_id: str, commander_name: str) -> None:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        robot_id: str,
+        commander_name: str,
+        credentials: CredentialRing | Credential | None = None,
+    ) -> None:
+        """``credentials``: the robot's commander credential, or a ring to find it in (None: this
+        link only reads; its commands and setpoints go unsigned and are refused)."""
         self.session = session
         self.id = robot_id
         self.commander_name = commander_name
+        self._credentials = credentials
+        self._signer: Signer | None = None
         self.online = True
         self.info: P.RobotInfo | None = None
         self._raw: dict[str, tuple[float, bytes]] = {}
@@ -65,8 +82,9 @@ class RobotLink:
         self._commander: Any = None
         self._prefix_len = len(P.key(robot_id)) + 1
         self._sub = session.declare_subscriber(P.key(robot_id, "**"), self._on_sample)
+        self._servo_key = P.key(robot_id, P.PIVOT_SERVO_JP)
         self._servo_pub = session.declare_publisher(
-            P.key(robot_id, P.PIVOT_SERVO_JP),
+            self._servo_key,
             encoding=zenoh.Encoding("application/json").with_schema(P.encoding_name("pivot.servo_jp")),
             congestion_control=zenoh.CongestionControl.DROP,
         )
@@ -172,15 +190,30 @@ class RobotLink:
                     continue
         return self.info
 
+    def signer(self) -> tuple[Signer | None, str]:
+        """(the signer of this robot's credential, "") or (None, why there is none)."""
+        c = self._credentials
+        if c is None:
+            return None, "no commander credential was given to this client"
+        cred, why = (c, "") if isinstance(c, Credential) else c.get(self.id)
+        if cred is None:
+            return None, why
+        signer = self._signer
+        if signer is None or signer.credential is not cred:  # first use, or the file changed
+            signer = self._signer = Signer(cred, self.commander_name)
+        return signer, ""
+
     def command(self, verb: str, body: dict[str, Any] | None, who: str) -> CommandOutcome:
-        """Send ``cmd/<verb>`` and wait for the robot's answer (its Reply, ok or refused)."""
-        payload = json.dumps(body or {})
-        replies = self.session.get(
-            P.key(self.id, P.CMD, verb),
-            payload=payload,
-            attachment=who.encode("utf-8"),
-            timeout=COMMAND_TIMEOUT_S,
-        )
+        """Send ``cmd/<verb>`` signed as ``who`` and wait for the robot's answer (its Reply, ok or
+        refused)."""
+        key = P.key(self.id, P.CMD, verb)
+        payload = json.dumps(body or {}).encode()
+        signer, why = self.signer()
+        try:
+            attachment = None if signer is None else signer.attachment(key, payload, sender=who)
+        except ValueError as exc:
+            return CommandOutcome(False, str(exc), None)
+        replies = self.session.get(key, payload=payload, attachment=attachment, timeout=COMMAND_TIMEOUT_S)
         for reply in replies:
             sample = reply.ok if reply.ok is not None else reply.err
             if sample is None:
@@ -192,7 +225,10 @@ class RobotLink:
                 return CommandOutcome(False, f"the robot could not be reached: {text}", None)
             if r.state is not None:
                 self._replied = (time.monotonic(), r.state)
-            return CommandOutcome(r.ok, r.error, r.state)
+            error = r.error
+            if signer is None and error is not None and error.startswith("unauthorised"):
+                error = f"{error} [{why}]"
+            return CommandOutcome(r.ok, error, r.state)
         return CommandOutcome(False, f"robot {self.id} did not answer within {COMMAND_TIMEOUT_S:g} s", None)
 
     def stream_once(self) -> None:
@@ -205,10 +241,12 @@ class RobotLink:
             self.target = None  # the robot left pivot mode: a new target must be set deliberately
             self._servo_last = None
             return
+        signer, _ = self.signer()
         with self._servo_lock:  # the streamer and a new target may both send: one seq order
-            msg = P.ServoPivot(seq=self._servo_seq, position=target)
+            payload = P.ServoPivot(seq=self._servo_seq, position=target).to_json().encode()
             self._servo_seq += 1
-            self._servo_pub.put(msg.to_json())
+            attachment = None if signer is None else signer.attachment(self._servo_key, payload)
+            self._servo_pub.put(payload, attachment=attachment)
             now = time.monotonic()
             if self._servo_last is not None:
                 self.stream_max_gap_s = max(self.stream_max_gap_s, now - self._servo_last)

@@ -12,11 +12,16 @@ import zenoh
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.robot.client.base import ClientError, Robot, RobotRefusedError
 from pneuma.robot.client.link import STREAM_HZ, RobotLink
+from pneuma.robot.node.auth import CredentialRing
 from pneuma.robot.node.config import DEFAULT_ENDPOINT, client_config
+from pneuma.robot.node.credential import Credential, CredentialError, load
 
 
 class ZenohRobot(Robot):
-    """``name`` identifies the script to the robot (its commander token and its command log)."""
+    """``name`` identifies the script to the robot (its commander token and its command log).
+    ``credential``: the robot's commander credential file (default: the one ``pneuma robot`` keeps
+    under this user's ``PNEUMA_HOME``, read when a command is sent); without it the script reads
+    but cannot command."""
 
     def __init__(
         self,
@@ -25,16 +30,22 @@ class ZenohRobot(Robot):
         name: str = "script",
         config_file: Path | None = None,
         timeout_s: float = 5.0,
+        credential: Path | None = None,
     ) -> None:
         P.check_robot_id(robot_id)
         P.check_robot_id(name)
         self.robot_id = robot_id
         self.name = name
+        creds: Credential | CredentialRing
+        try:
+            creds = CredentialRing() if credential is None else load(Path(credential), robot_id)
+        except CredentialError as exc:
+            raise ClientError(str(exc)) from None
         try:
             self.session = zenoh.open(client_config(endpoint, config_file))
         except zenoh.ZError as exc:
             raise ClientError(f"cannot open a Zenoh session to {endpoint}: {exc}") from None
-        self.link = RobotLink(self.session, robot_id, name)
+        self.link = RobotLink(self.session, robot_id, name, creds)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._stream, name="pneuma-client-stream", daemon=True)
         self._thread.start()

@@ -4,11 +4,22 @@ Commands arrive on queryables (``cmd/<verb>``) and are answered with a :class:`R
 new operating state, or an error reply saying why. The pivot stream (``pivot/servo_jp``) is a
 subscription; a malformed or stale message is dropped and counted in an ``events`` message. The
 commanders' liveliness tokens (``commanders/<name>``) tell the robot who is there.
+
+Before anything inbound is read: its size (at most ``MAX_INBOUND_BYTES``, else dropped unread), then
+its authenticator (the commander credential's HMAC, ``protocol/auth.py``: refused ``unauthorised``
+without it), then its JSON (nested at most ``MAX_JSON_DEPTH``). The pivot stream belongs to the
+authenticated sender streaming it until it has been silent for the servo timeout; another sender's
+setpoints are dropped meanwhile. Complaints (``dropped``, ``unauthorised``) are rate-limited.
+
+The operating state is published at ``state_hz`` and as soon as it changes (the supervisor's
+``generation``, checked at every publication, and right after each command); ``timing`` at
+``timing_hz``, with ``loop_behind`` / ``loop_recovered`` events when the loop's verdict changes.
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import threading
 import time
 from typing import Any
@@ -20,8 +31,11 @@ from pneuma.robot.model.actuators import ACTUATOR_NAMES
 from pneuma.robot.model.pivot import default_rcm
 from pneuma.robot.model.rotations import quat_wxyz
 from pneuma.robot.model.urdf import build_urdf
-from pneuma.robot.runtime.core import Result, RobotCore, Snapshot
-from pneuma.robot.runtime.loop import Pacer
+from pneuma.robot.node.auth import Verifier
+from pneuma.robot.node.credential import Credential
+from pneuma.robot.node.limiter import EventLimiter
+from pneuma.robot.runtime.loop import Pacer, TimingStats
+from pneuma.robot.runtime.supervisor import Result, Snapshot, Supervisor
 
 ARM_NAMES = ["q0", "q1", "q2", "q3", "q4", "q5"]
 FORCEPS_NAMES = ["q1", "q2", "q3"]
@@ -32,33 +46,63 @@ def _list(a: Any) -> list[float]:
     return [float(x) for x in np.asarray(a).ravel()]
 
 
+def loop_timing(t: TimingStats) -> P.LoopTiming:
+    """The pacer's statistics as the wire's :class:`LoopTiming` (the same fields)."""
+    return P.LoopTiming(
+        rate_hz=t.rate_hz,
+        period_s=t.period_s,
+        realtime_ratio=t.realtime_ratio,
+        lateness_p50_s=t.lateness_p50_s,
+        lateness_p99_s=t.lateness_p99_s,
+        lateness_max_s=t.lateness_max_s,
+        missed_deadlines=t.missed_deadlines,
+        ticks=t.ticks,
+        behind=t.behind,
+    )
+
+
 class RobotNode:
     def __init__(
         self,
-        core: RobotCore,
+        core: Supervisor,
         robot_id: str,
         session: zenoh.Session,
         pacer: Pacer,
+        credential: Credential,
         publish_hz: float = 150.0,
         state_hz: float = 20.0,
+        timing_hz: float = 10.0,
     ) -> None:
+        """``credential``: the commander credential every command and setpoint must be signed with."""
         self.core = core
         self.id = P.check_robot_id(robot_id)
+        if credential.robot_id != self.id:
+            raise ValueError(f"the credential is robot {credential.robot_id}'s, not {self.id}'s")
         self.pacer = pacer
         self.publish_period = 1.0 / publish_hz
         self.state_every = max(1, round(publish_hz / state_hz))
+        self.timing_every = max(1, round(publish_hz / timing_hz))
         self.session = session
+        self.verifier = Verifier(credential.key)
+        self.limiter = EventLimiter()
+        self._prefix_len = len(P.key(self.id)) + 1
         self._seq: dict[str, int] = {}
         self._put_lock = threading.Lock()
-        self._servo_wall = 0.0
         self._pub: dict[str, zenoh.Publisher] = {}
         self.dropped = 0
+        self.unauthorised = 0
+        self._servo_lock = threading.Lock()
+        self._servo_holder: str | None = None
         self._servo_seq = -1
+        self._servo_wall = -math.inf
+        self._state_lock = threading.Lock()
+        self._state_gen: object = None
+        self._behind = False
         self._stop = threading.Event()
         self.alive = self.session.liveliness().declare_token(P.key(self.id, P.ALIVE))
         self._queryable = self.session.declare_queryable(P.key(self.id, P.CMD, "*"), self._on_command)
         self.publish_hz = publish_hz
-        self._info: str | None = None
+        self._info: P.RobotInfo | None = None
         self._info_queryable = self.session.declare_queryable(P.key(self.id, P.INFO), self._on_info)
         self._servo_sub = self.session.declare_subscriber(P.key(self.id, P.PIVOT_SERVO_JP), self._on_servo)
         self._commanders: set[str] = set()
@@ -70,30 +114,48 @@ class RobotNode:
 
     # --------------------------------------------------------------------------------- inbound
     def _on_command(self, query: zenoh.Query) -> None:
-        verb = str(query.key_expr).rsplit("/", 1)[-1]
-        payload = query.payload.to_bytes() if query.payload is not None else None
+        key = str(query.key_expr)
+        suffix = key[self._prefix_len :]
+        verb = suffix.rsplit("/", 1)[-1]
+        size = 0 if query.payload is None else len(query.payload)
+        if size > P.MAX_INBOUND_BYTES:  # before a byte of it is copied or read
+            why = f"{verb} payload: {size} bytes, more than the {P.MAX_INBOUND_BYTES} the robot reads"
+            self._drop(f"{suffix}: {size} bytes, more than the {P.MAX_INBOUND_BYTES} the robot reads")
+            self._refuse(query, why)
+            return
+        payload = b"" if query.payload is None else query.payload.to_bytes()
+        attachment = None if query.attachment is None else query.attachment.to_bytes()
+        verdict = self.verifier.check("cmd", key, payload, attachment)
+        if not verdict.ok:
+            self.unauthorised += 1
+            self._complain("unauthorised", f"{suffix}: {verdict.failure}: {verdict.reason}")
+            self._refuse(query, f"unauthorised ({verdict.failure}): {verdict.reason}")
+            return
         try:
             result = self.handle(verb, payload)
         except Exception as exc:  # never let a bad query kill the node
             result = Result(False, f"internal error handling {verb}: {exc}")
-        who = "unknown"
-        if query.attachment is not None:
-            who = query.attachment.to_bytes().decode("utf-8", "replace")[:200] or "unknown"
         self._put(
             P.COMMAND_LOG,
             P.CommandLog,
             verb=verb[:64],
-            payload=(payload or b"").decode("utf-8", "replace")[:2000],
-            who=who,
+            payload=payload.decode("utf-8", "replace")[:2000],
+            who=verdict.sender,
             ok=result.ok,
             reason="" if result.ok else result.reason,
         )
-        reply = P.Reply(ok=result.ok, error=None if result.ok else result.reason, state=self._state_msg())
+        reply = P.Reply(ok=result.ok, error=None if result.ok else result.reason, state=self._publish_state())
         enc = zenoh.Encoding("application/json").with_schema(P.encoding_name("reply"))
         if result.ok:
             query.reply(query.key_expr, reply.to_json(), encoding=enc)
         else:
             query.reply_err(reply.to_json(), encoding=enc)
+
+    def _refuse(self, query: zenoh.Query, reason: str) -> None:
+        """An error reply to a query the robot did not read: no state (that costs a snapshot; anyone
+        may subscribe to it), so refusing a flood costs little."""
+        enc = zenoh.Encoding("application/json").with_schema(P.encoding_name("reply"))
+        query.reply_err(P.Reply(ok=False, error=reason).to_json(), encoding=enc)
 
     def info(self) -> P.RobotInfo:
         p = self.core.p
@@ -122,9 +184,10 @@ class RobotNode:
 
     def _on_info(self, query: zenoh.Query) -> None:
         if self._info is None:
-            self._info = self.info().to_json()
+            self._info = self.info()  # built once (the URDF); the timing is the loop's now
+        info = self._info.model_copy(update={"timing": loop_timing(self.pacer.stats())})
         enc = zenoh.Encoding("application/json").with_schema(P.encoding_name("robot_info"))
-        query.reply(query.key_expr, self._info, encoding=enc)
+        query.reply(query.key_expr, info.to_json(), encoding=enc)
 
     def handle(self, verb: str, payload: bytes | None) -> Result:
         """Decode and run one command; refusals and malformed payloads come back as reasons."""
@@ -132,7 +195,7 @@ class RobotNode:
         if model is None:
             return Result(False, f"unknown command {verb!r}; commands: {', '.join(P.COMMANDS)}")
         try:
-            msg = P.decode(model, payload)
+            msg = P.decode_inbound(model, payload)
         except P.ProtocolError as exc:
             return Result(False, f"{verb} payload: {exc}")
         core = self.core
@@ -159,25 +222,55 @@ class RobotNode:
         return Result(False, f"unhandled command {verb}")
 
     def _on_servo(self, sample: zenoh.Sample) -> None:
+        size = len(sample.payload)
+        if size > P.MAX_INBOUND_BYTES:  # before a byte of it is copied or read
+            self._drop(f"servo_jp: {size} bytes, more than the {P.MAX_INBOUND_BYTES} the robot reads")
+            return
+        payload = sample.payload.to_bytes()
+        attachment = None if sample.attachment is None else sample.attachment.to_bytes()
+        verdict = self.verifier.check("servo", str(sample.key_expr), payload, attachment)
+        if not verdict.ok:
+            self.unauthorised += 1
+            self._complain(
+                "unauthorised", f"{P.PIVOT_SERVO_JP}: {verdict.failure}: {verdict.reason} (setpoint dropped)"
+            )
+            return
+        who = verdict.sender
         try:
-            msg = P.decode(P.ServoPivot, sample.payload.to_bytes())
+            msg = P.decode_inbound(P.ServoPivot, payload)
         except P.ProtocolError as exc:
-            self._drop(f"servo_jp: {exc}")
+            self._drop(f"servo_jp from {who}: {exc}")
             return
-        now = time.monotonic()
-        restarted = now - self._servo_wall > self.core.s.servo_timeout_s  # a new stream may restart at 0
-        if msg.seq <= self._servo_seq and not restarted:
-            self._drop(f"servo_jp: seq {msg.seq} not after {self._servo_seq} (stale or repeated)")
-            return
-        self._servo_seq = msg.seq
-        self._servo_wall = now
+        timeout_s = self.core.s.servo_timeout_s
+        with self._servo_lock:
+            now = time.monotonic()
+            silent = now - self._servo_wall > timeout_s  # the stream has timed out: anyone may start one
+            holder = self._servo_holder
+            if not silent and holder is not None and who != holder:
+                self._drop(
+                    f"servo_jp from {who}: the stream is {holder}'s until it is silent for "
+                    f"{timeout_s * 1e3:.0f} ms"
+                )
+                return
+            if not silent and msg.seq <= self._servo_seq:
+                self._drop(f"servo_jp from {who}: seq {msg.seq} not after {self._servo_seq} (stale)")
+                return
+            self._servo_holder, self._servo_seq, self._servo_wall = who, msg.seq, now
         result = self.core.servo_pivot(np.array(msg.position))
         if not result.ok:
             self._drop(f"servo_jp: {result.reason}")
 
     def _drop(self, detail: str) -> None:
         self.dropped += 1
-        self._put(P.EVENTS, P.Event, kind="dropped", detail=f"{detail} (dropped so far: {self.dropped})")
+        self._complain("dropped", f"{detail} (dropped so far: {self.dropped})")
+
+    def _complain(self, kind: str, detail: str) -> None:
+        """An event about a message refused, unless too many of its kind came just before."""
+        publish, held = self.limiter.admit(kind)
+        if publish:
+            if held:
+                detail += f"; {held} more not reported (at most {self.limiter.rate_hz:g}/s are)"
+            self._put(P.EVENTS, P.Event, kind=kind, detail=detail)
 
     def _on_commander(self, sample: zenoh.Sample) -> None:
         name = str(sample.key_expr).rsplit("/", 1)[-1]
@@ -190,7 +283,7 @@ class RobotNode:
         self.core.set_commanders(names)
 
     # -------------------------------------------------------------------------------- outbound
-    def _put(self, suffix: str, model: type[P.Published], stamp: float | None = None, **fields: Any) -> None:
+    def _put(self, suffix: str, model: type[P.Published], stamp: float | None = None, **fields: Any) -> Any:
         """Publish one message; the seq is taken and the message sent under one lock per node, so
         messages of a key leave in seq order whichever thread sends them. ``stamp`` is when what it
         says was true (a snapshot's time); by default, now on the robot's clock."""
@@ -207,6 +300,7 @@ class RobotNode:
                 )
                 self._pub[k] = pub
             pub.put(msg.to_json())
+            return msg
 
     def _state_fields(self, s: Snapshot) -> dict[str, Any]:
         return dict(
@@ -226,15 +320,36 @@ class RobotNode:
             io=self.core.io.kind,
         )
 
-    def _state_msg(self) -> P.OperatingState:
-        s = self.core.snapshot()
-        k = P.key(self.id, P.OPERATING_STATE)
-        return P.OperatingState(seq=self._seq.get(k, 0), stamp=s.stamp, **self._state_fields(s))
+    def _generation(self) -> object:
+        """What changes with the operating state: the supervisor's ``generation`` (RobotCore has
+        none: its state, mode, faults and last event stand for it)."""
+        gen = getattr(self.core, "generation", None)
+        if gen is not None:
+            return gen
+        c = self.core
+        return (c.state, c.mode, tuple(c.faults), c.last_event)
+
+    def _publish_state(self, due: bool = False) -> P.OperatingState:
+        """Snapshot the robot; publish its operating state if ``due`` or it changed since the last
+        one published. Snapshot and send under one lock: states leave in the order they were taken."""
+        with self._state_lock:
+            gen = self._generation()  # before the snapshot: a change after it is seen next time
+            s = self.core.snapshot()
+            self._snap = s
+            if due or gen != self._state_gen:
+                self._state_gen = gen
+                out: P.OperatingState = self._put(
+                    P.OPERATING_STATE, P.OperatingState, stamp=s.stamp, **self._state_fields(s)
+                )
+                return out
+            k = P.key(self.id, P.OPERATING_STATE)
+            return P.OperatingState(seq=self._seq.get(k, 0), stamp=s.stamp, **self._state_fields(s))
 
     def publish(self, n: int) -> None:
         for kind, detail in self.core.take_events():
             self._put(P.EVENTS, P.Event, kind=kind, detail=detail)
-        s = self.core.snapshot()  # what it says, stamped with its time (not the moment it is sent)
+        self._publish_state(due=n % self.state_every == 0)
+        s = self._snap  # what it says, stamped with its time (not the moment it is sent)
         zero6 = [0.0] * 6
         self._put(
             P.ARM_MEASURED_JS,
@@ -308,7 +423,6 @@ class RobotNode:
                 wall_force=_list(truth.wall_force_n),
             )
         if n % self.state_every == 0:
-            self._put(P.OPERATING_STATE, P.OperatingState, stamp=s.stamp, **self._state_fields(s))
             self._put(
                 P.RCM_MEASURED_CP, P.RcmState, stamp=s.stamp, position=None if s.rcm is None else _list(s.rcm)
             )
@@ -319,17 +433,30 @@ class RobotNode:
                 names=PRESSURE_NAMES,
                 gauge_pa=[_list(row) for row in s.pressures],
             )
-        if n % (self.state_every * 10) == 0:
-            t = self.pacer.stats()
+        if n % self.timing_every == 0:
+            self._publish_timing()
+
+    def _publish_timing(self) -> None:
+        t = loop_timing(self.pacer.stats())
+        self._put(P.TIMING, P.Timing, **t.model_dump())
+        if t.behind != self._behind:
+            self._behind = t.behind
             self._put(
-                P.TIMING,
-                P.Timing,
-                rate_hz=t.rate_hz,
-                period_s=t.period_s,
-                p99_lateness_s=t.p99_lateness_s,
-                max_lateness_s=t.max_lateness_s,
-                missed_deadlines=t.missed_deadlines,
-                ticks=t.ticks,
+                P.EVENTS,
+                P.Event,
+                kind="loop_behind" if t.behind else "loop_recovered",
+                detail=f"real-time ratio {t.realtime_ratio:.2f}, lateness p50 "
+                f"{t.lateness_p50_s * 1e3:.1f} ms, p99 {t.lateness_p99_s * 1e3:.1f} ms, max "
+                f"{t.lateness_max_s * 1e3:.1f} ms over the last window; {t.missed_deadlines} deadlines "
+                "missed since start",
+            )
+        for kind, count in self.limiter.overdue():
+            self._put(
+                P.EVENTS,
+                P.Event,
+                kind=kind,
+                detail=f"{count} more {kind} not reported one by one "
+                f"(at most {self.limiter.rate_hz:g}/s are)",
             )
 
     def _publish_loop(self) -> None:

@@ -8,7 +8,9 @@ to it carries ``seq``. Names follow CRTK where CRTK has one (``measured_js``, ``
 ``measured_cp``, ``measured_cf``, ``servo_jp``, operating states and their commands).
 
 Inbound messages are validated strictly: unknown fields, wrong types, NaN or infinite numbers and
-out-of-range values are refused with a message that says what was wrong and what is valid.
+out-of-range values are refused with a message that says what was wrong and what is valid. Before
+that, a payload longer than ``MAX_INBOUND_BYTES`` or nested deeper than ``MAX_JSON_DEPTH`` is dropped
+unread (:mod:`.decoding`).
 
 Keys (``<id>`` is the robot's id, e.g. ``arm1``):
 
@@ -32,15 +34,17 @@ pneuma/<id>/timing                 robot ->   Timing
 pneuma/<id>/events                 robot ->   Event (refusals, dropped messages, timeouts)
 pneuma/<id>/command_log            robot ->   CommandLog (every command, who sent it, its result)
 pneuma/<id>/info                   queryable  RobotInfo (limits, instrument, URDF)
-pneuma/<id>/pivot/servo_jp         -> robot   ServoPivot (a stream)
-pneuma/<id>/cmd/<verb>             queryable  see COMMANDS; replies Reply
+pneuma/<id>/pivot/servo_jp         -> robot   ServoPivot (a stream; Authenticator attached)
+pneuma/<id>/cmd/<verb>             queryable  see COMMANDS (Authenticator attached); replies Reply
 pneuma/<id>/commanders/<name>      liveliness a commander's presence (console, script)
 pneuma/<id>/replay/control         queryable  ReplayControl; replies ReplayStatus (``pneuma replay`` only)
 pneuma/<id>/replay/status          replay ->  ReplayStatus, ~5 Hz (``pneuma replay`` only)
 =================================  =========  ==============================================
 
-A command query may carry an attachment: the UTF-8 name of who sent it (``console:alice``), which the
-robot repeats in its ``command_log``.
+Every command query and every ``servo_jp`` put carries an :class:`Authenticator` as its Zenoh
+attachment: the sender's name, a counter and an HMAC-SHA256 with the robot's commander credential
+(:mod:`.auth`). The robot refuses anything else (an error reply, an ``unauthorised`` event) and
+records the authenticated name in its ``command_log``. Reading needs no credential.
 
 The HTTP API of the console (``pneuma server``) speaks the same messages plus the request and response
 bodies of :mod:`.console_api`.
@@ -48,6 +52,16 @@ bodies of :mod:`.console_api`.
 
 from __future__ import annotations
 
+from pneuma.robot.protocol.auth import (
+    MAX_ATTACHMENT_BYTES,
+    MAX_COUNTER,
+    REPLAY_WINDOW_NS,
+    SENDER_PATTERN,
+    Authenticator,
+    AuthFailure,
+    compute_mac,
+    mac_message,
+)
 from pneuma.robot.protocol.console_api import (
     ApiError,
     CommandResult,
@@ -60,16 +74,21 @@ from pneuma.robot.protocol.console_api import (
     RobotSummary,
 )
 from pneuma.robot.protocol.decoding import (
+    MAX_INBOUND_BYTES,
+    MAX_JSON_DEPTH,
     ProtocolError,
     decode,
+    decode_inbound,
     describe_validation,
     finite,
+    inbound_problem,
 )
 from pneuma.robot.protocol.keys import (
     ALIVE,
     ALIVE_WILDCARD,
     ARM_MEASURED_JS,
     ARM_SETPOINT_JS,
+    AUTH_SCHEME,
     CMD,
     COMMAND_LOG,
     COMMANDERS,
@@ -95,6 +114,7 @@ from pneuma.robot.protocol.keys import (
 )
 from pneuma.robot.protocol.messages import (
     COMMANDS,
+    MAX_SEQ,
     CartesianPose,
     CommandLog,
     Empty,
@@ -109,6 +129,7 @@ from pneuma.robot.protocol.messages import (
     Instrument,
     JigCmd,
     JointState,
+    LoopTiming,
     Message,
     Mode,
     ModeCmd,
@@ -137,6 +158,7 @@ __all__ = [
     "ALIVE_WILDCARD",
     "ARM_MEASURED_JS",
     "ARM_SETPOINT_JS",
+    "AUTH_SCHEME",
     "CMD",
     "COMMANDERS",
     "COMMANDS",
@@ -146,6 +168,11 @@ __all__ = [
     "FORCEPS_MEASURED_JS",
     "GRASP_MEASURED_CF",
     "INFO",
+    "MAX_ATTACHMENT_BYTES",
+    "MAX_COUNTER",
+    "MAX_INBOUND_BYTES",
+    "MAX_JSON_DEPTH",
+    "MAX_SEQ",
     "OPERATING_STATE",
     "PIVOT_MEASURED_JS",
     "PIVOT_SERVO_JP",
@@ -155,11 +182,15 @@ __all__ = [
     "RCM_MEASURED_CP",
     "REPLAY_CONTROL",
     "REPLAY_STATUS",
+    "REPLAY_WINDOW_NS",
     "SCHEMA_VERSION",
+    "SENDER_PATTERN",
     "SIM_TRUTH",
     "TIMING",
     "TOOL_MEASURED_CP",
     "ApiError",
+    "AuthFailure",
+    "Authenticator",
     "CartesianPose",
     "CommandLog",
     "CommandResult",
@@ -177,6 +208,7 @@ __all__ = [
     "JointState",
     "LeaseInfo",
     "LeaseRequest",
+    "LoopTiming",
     "Message",
     "Mode",
     "ModeCmd",
@@ -201,9 +233,13 @@ __all__ = [
     "State",
     "Timing",
     "check_robot_id",
+    "compute_mac",
     "decode",
+    "decode_inbound",
     "describe_validation",
     "encoding_name",
     "finite",
+    "inbound_problem",
     "key",
+    "mac_message",
 ]

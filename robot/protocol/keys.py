@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 PREFIX = "pneuma"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""2: the commander's authenticator on commands and servo_jp; timing as LoopTiming."""
+AUTH_SCHEME = "pneuma-hmac-sha256/1"
+"""How commands and setpoints are authenticated (:mod:`.auth`); what ``info`` names."""
 
 
 # ------------------------------------------------------------------------------------------- keys

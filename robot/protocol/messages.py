@@ -5,7 +5,7 @@ from __future__ import annotations
 from enum import StrEnum
 from typing import Annotated, Literal
 
-from pneuma.robot.protocol.keys import SCHEMA_VERSION
+from pneuma.robot.protocol.keys import AUTH_SCHEME, SCHEMA_VERSION
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 
@@ -132,18 +132,36 @@ class SimTruth(Published):
     wall_force: list[Finite]
 
 
-class Timing(Published):
+class LoopTiming(Message):
+    """How the control loop keeps to real time, over its last window (about 2 s)."""
+
     rate_hz: Finite
+    """The loop's nominal rate."""
     period_s: Finite
-    """Mean period over the last window."""
-    p99_lateness_s: Finite
-    max_lateness_s: Finite
+    """Mean period between tick starts over the window."""
+    realtime_ratio: Finite
+    """Ticks run per tick due over the window: 1 keeps up with the wall clock, 0.5 runs at half speed."""
+    lateness_p50_s: Finite
+    lateness_p99_s: Finite
+    lateness_max_s: Finite
+    """How late ticks started after they were due: median, 99th percentile and worst of the window."""
     missed_deadlines: int
+    """Since start: ticks that started more than a period late, or were skipped."""
     ticks: int
+    behind: bool
+    """The loop cannot keep up (its events: ``loop_behind`` when it falls behind, ``loop_recovered``)."""
+
+
+class Timing(LoopTiming, Published):
+    """``timing``: the loop's :class:`LoopTiming`, published at a few Hz."""
 
 
 class Event(Published):
     kind: str
+    """What happened: a command (``enable``, ``mode``, ...), ``servo_timeout``, ``commanders_lost``,
+    ``fault``, ``estop``, ``setpoint_limited``, ``dropped`` (a malformed, oversized or out-of-order
+    setpoint, or one from a sender not holding the stream), ``unauthorised`` (a command or setpoint
+    without a valid authenticator), ``loop_behind``, ``loop_recovered``."""
     detail: str
 
 
@@ -154,6 +172,7 @@ class CommandLog(Published):
     payload: str
     """The payload as received (JSON text, possibly malformed)."""
     who: str
+    """The sender named in the command's authenticator, which the credential's holder vouches for."""
     ok: bool
     reason: str = ""
 
@@ -186,11 +205,19 @@ class RobotInfo(Message):
     calibrations: dict[str, str] = {}
     """Kind (``forceps_friction``, ``yaw_inertia``) -> the file each loaded calibration came from;
     a kind not here uses the seeds' table (Table 1 of seed 000, Table 2 of seed 002)."""
+    command_auth: str = AUTH_SCHEME
+    """What commands and ``servo_jp`` setpoints must carry: an :class:`Authenticator` attachment."""
+    timing: LoopTiming | None = None
+    """The control loop's timing when ``info`` was asked (as on ``timing``)."""
 
 
 # --------------------------------------------------------------------------------- -> robot in
+MAX_SEQ = 2**53 - 1
+"""The largest ``seq`` a stream may carry: the largest integer every JSON reader holds exactly."""
+
+
 class ServoPivot(Message):
-    seq: int = Field(ge=0)
+    seq: int = Field(ge=0, le=MAX_SEQ)
     position: list[Finite] = Field(min_length=4, max_length=4, description="[yaw, pitch, depth, roll]")
 
 

@@ -281,7 +281,8 @@ def recording_metrics(rec: Recording) -> list[Metric]:
     else:
         out["missed_deadlines"] = _na("missed_deadlines", "fewer than two timing messages")
     if timing:
-        worst = max(float(d.get("p99_lateness_s", 0.0)) for d in timing)
+        # lateness_p99_s since schema 2; p99_lateness_s in recordings made before
+        worst = max(float(d.get("lateness_p99_s", d.get("p99_lateness_s", 0.0))) for d in timing)
         out["p99_lateness_ms"] = Metric("p99_lateness_ms", 1e3 * worst)
     else:
         out["p99_lateness_ms"] = _na("p99_lateness_ms", "no timing messages")

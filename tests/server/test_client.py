@@ -13,6 +13,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -31,6 +32,7 @@ from pneuma.robot.client import (
 from pneuma.robot.client.base import ANGLE_TOLERANCE_RAD, DEPTH_TOLERANCE_M
 from pneuma.robot.client.zenoh_client import ZenohRobot
 from pneuma.robot.node.config import client_config
+from pneuma.robot.node.credential import default_path
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -52,12 +54,22 @@ def start_robot(endpoint: str, home: str) -> Proc:
     return proc
 
 
+CREDENTIALS: dict[str, Path] = {}
+"""Endpoint -> the commander credential its robot issued (under its own PNEUMA_HOME)."""
+
+
+def zconnect(endpoint: str) -> Robot:
+    """The Zenoh client to the robot at ``endpoint``, with the robot's commander credential."""
+    return connect(zenoh=endpoint, name=SCRIPT, credential=CREDENTIALS[endpoint])
+
+
 @pytest.fixture(scope="module")
 def zenoh_robot() -> Iterator[str]:
     """A ``pneuma robot`` (simulated IO) of this module's own on a free port: its endpoint."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     with tempfile.TemporaryDirectory(prefix="pneuma-home-") as home:
         proc = start_robot(endpoint, home)
+        CREDENTIALS[endpoint] = default_path(ROBOT, Path(home))
         try:
             yield endpoint
         finally:
@@ -82,7 +94,7 @@ def arm(request: pytest.FixtureRequest) -> Iterator[Robot]:
         stack: Stack = request.getfixturevalue("clean")
         robot = connect(stack.base, stack.tokens["alice"], ROBOT)
     else:
-        robot = connect(zenoh=request.getfixturevalue("zenoh_robot"), name=SCRIPT)
+        robot = zconnect(request.getfixturevalue("zenoh_robot"))
         if op(robot).state != P.State.DISABLED:
             robot.disable()
     try:
@@ -345,8 +357,9 @@ def test_the_state_of_a_stopped_robot_goes_stale() -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     with tempfile.TemporaryDirectory(prefix="pneuma-home-") as home:
         proc = start_robot(endpoint, home)
+        CREDENTIALS[endpoint] = default_path(ROBOT, Path(home))
         try:
-            arm = connect(zenoh=endpoint, name=SCRIPT)
+            arm = zconnect(endpoint)
             try:
                 assert arm.state(max_age_s=5.0).online
                 with pytest.raises(ClientError, match="duration_s must be > 0, got 0"):
@@ -425,7 +438,7 @@ def test_move_pivot_reaches_the_pose(arm: Robot) -> None:
 def test_a_command_over_zenoh_carries_the_clients_name(zenoh_robot: str) -> None:
     watch = CommandLogWatch(zenoh_robot)
     try:
-        with connect(zenoh=zenoh_robot, name=SCRIPT) as arm:
+        with zconnect(zenoh_robot) as arm:
             arm.take_control()
             arm.wait_for(lambda v: SCRIPT in os_of(v).commanders, 10, "the commander token")
             arm.enable()

@@ -7,12 +7,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import pytest
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812
 from pneuma.robot.client.link import RobotLink
 from pneuma.robot.model.params import NOMINAL
+from pneuma.robot.node.credential import issue
 from pneuma.robot.node.node import RobotNode
 from pneuma.robot.runtime.core import RobotCore
 from pneuma.robot.runtime.io import SimIO
@@ -23,15 +25,16 @@ DT = 1e-3
 
 
 @pytest.fixture
-def rig() -> Iterator[tuple[RobotCore, RobotNode, RobotLink]]:
+def rig(tmp_path: Path) -> Iterator[tuple[RobotCore, RobotNode, RobotLink]]:
     conf = zenoh.Config()
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("listen/endpoints", "[]")
     session = zenoh.open(conf)
     io = SimIO(NOMINAL)
     core = RobotCore(io, NOMINAL)
-    node = RobotNode(core, ROBOT, session, Pacer(1.0 / DT))  # not started: it publishes when told
-    link = RobotLink(session, ROBOT, "test")
+    credential = issue(tmp_path / "commander.key", ROBOT)
+    node = RobotNode(core, ROBOT, session, Pacer(1.0 / DT), credential)  # not started: publishes when told
+    link = RobotLink(session, ROBOT, "test", credential)
     try:
         yield core, node, link
     finally:

@@ -1,6 +1,10 @@
 """The real ``pneuma robot`` process (simulated IO) seen from Zenoh clients on loopback: its
 liveliness, its publishing rates and encodings, its command replies, its handling of malformed
-input, the end-to-end servo timeout, commander liveliness and the estop."""
+input, the end-to-end servo timeout, commander liveliness and the estop; its commander credential
+(issued 0600 under its PNEUMA_HOME; a readable one refused) and its refusal of unsigned commands.
+
+Each robot has a PNEUMA_HOME of its own; commands and setpoints here are signed with the credential
+it issued there (``SIGNER``), unless a test sends them unsigned on purpose."""
 
 from __future__ import annotations
 
@@ -20,6 +24,7 @@ import time
 from collections import defaultdict
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -27,7 +32,9 @@ import pytest
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812
 from pneuma.robot.model.params import NOMINAL
+from pneuma.robot.node.auth import Signer
 from pneuma.robot.node.config import client_config
+from pneuma.robot.node.credential import default_path, load
 
 ROBOT = "arm1"
 READY_TIMEOUT_S = 15.0
@@ -43,10 +50,20 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+SIGNER: Signer | None = None
+"""The running robot's commander (set by the ``robot`` fixture)."""
+
+
+def signer() -> Signer:
+    assert SIGNER is not None, "no robot running"
+    return SIGNER
+
+
 @dataclass
 class Robot:
     proc: subprocess.Popen[str]
     endpoint: str
+    home: Path
 
     def alive(self) -> bool:
         return self.proc.poll() is None
@@ -91,15 +108,20 @@ def _stop(proc: subprocess.Popen[Any]) -> None:
 
 
 @pytest.fixture
-def robot() -> Iterator[Robot]:
-    """A fresh ``pneuma robot`` on a free loopback port, ready; terminated afterwards."""
+def robot(tmp_path: Path) -> Iterator[Robot]:
+    """A fresh ``pneuma robot`` on a free loopback port with its own PNEUMA_HOME, ready; its
+    credential in ``SIGNER``; terminated afterwards."""
+    global SIGNER
     endpoint = f"tcp/127.0.0.1:{free_port()}"
+    home = tmp_path / "home"
+    env = dict(os.environ, PNEUMA_HOME=str(home))
     with tempfile.TemporaryFile(mode="w+") as err:
         proc = subprocess.Popen(
             [sys.executable, "-m", "pneuma.robot.cli.main", "robot", "--listen", endpoint],
             stdout=subprocess.PIPE,
             stderr=err,
             text=True,
+            env=env,
         )
         try:
             try:
@@ -107,8 +129,10 @@ def robot() -> Iterator[Robot]:
             except AssertionError:
                 err.seek(0)
                 raise AssertionError(f"robot did not start; stderr:\n{err.read()[-3000:]}") from None
-            yield Robot(proc, endpoint)
+            SIGNER = Signer(load(default_path(ROBOT, home), ROBOT), "pytest")
+            yield Robot(proc, endpoint, home)
         finally:
+            SIGNER = None
             _stop(proc)
 
 
@@ -195,11 +219,15 @@ CMD_TIMEOUT_S = 10.0
 """A command's answer, from a robot process on a host that may stall (it costs nothing when quick)."""
 
 
-def cmd(s: zenoh.Session, verb: str, payload: bytes | dict[str, Any] = b"") -> tuple[bool, dict[str, Any]]:
-    """One command query: (ok, the Reply as a dict). Exactly one reply is expected."""
+def cmd(
+    s: zenoh.Session, verb: str, payload: bytes | dict[str, Any] = b"", signed: bool = True
+) -> tuple[bool, dict[str, Any]]:
+    """One command query (signed by the robot's commander unless not ``signed``): (ok, the Reply
+    as a dict). Exactly one reply is expected."""
     if isinstance(payload, dict):
         payload = json.dumps(payload).encode()
-    replies = list(s.get(k(P.CMD, verb), payload=payload, timeout=CMD_TIMEOUT_S))
+    att = signer().attachment(k(P.CMD, verb), payload, sender="test:pytest") if signed else None
+    replies = list(s.get(k(P.CMD, verb), payload=payload, attachment=att, timeout=CMD_TIMEOUT_S))
     assert len(replies) == 1, f"{verb}: {len(replies)} replies"
     r = replies[0]
     if r.ok is not None:
@@ -280,8 +308,9 @@ def pivot_mode(s: zenoh.Session, watch: Collector) -> None:
 
 
 class Streamer:
-    """Streams servo_jp at 100 Hz in a thread: the robot's own latest pivot/measured_js position,
-    seq from ``seq0`` up. Records the monotonic time of every put."""
+    """Streams servo_jp at 100 Hz in a thread, signed as the robot's commander: the robot's own
+    latest pivot/measured_js position, seq from ``seq0`` up. Records the monotonic time of every
+    put."""
 
     def max_gap(self) -> float:
         t = self.put_times
@@ -289,7 +318,8 @@ class Streamer:
 
     def __init__(self, s: zenoh.Session, watch: Collector, seq0: int = 0, count: int | None = None) -> None:
         self.pub = s.declare_publisher(
-            k(P.PIVOT_SERVO_JP), encoding=zenoh.Encoding("application/json").with_schema("pneuma.servo_jp/1")
+            k(P.PIVOT_SERVO_JP),
+            encoding=zenoh.Encoding("application/json").with_schema(P.encoding_name("pivot.servo_jp")),
         )
         self.watch = watch
         self.seq = seq0
@@ -309,8 +339,10 @@ class Streamer:
 
     def _run(self) -> None:
         next_due = time.monotonic()
+        key = k(P.PIVOT_SERVO_JP)
         while not self._stop.is_set():
-            self.pub.put(json.dumps({"seq": self.seq, "position": self._position()}))
+            payload = json.dumps({"seq": self.seq, "position": self._position()}).encode()
+            self.pub.put(payload, attachment=signer().attachment(key, payload))
             self.last_put = time.monotonic()
             self.put_times.append(self.last_put)
             self.seq += 1
@@ -434,6 +466,8 @@ MALFORMED = [
     ("grip", b'{"closure": 2.0}', ["closure"]),
     ("enable", b'{"now": true}', ["now"]),
     ("estop", b"\xff\xfe", ["not JSON"]),
+    ("haptic_gain", b'{"beta": ' + b"[" * 1500 + b"]" * 1500 + b"}", ["JSON nested 1501 deep"]),
+    ("haptic_gain", b'{"beta": ' + b"[" * 100_000 + b"]" * 100_000 + b"}", ["200010 bytes", "4096"]),
 ]
 
 
@@ -441,8 +475,9 @@ def test_malformed_queries_are_refused_with_the_problem_and_change_nothing(
     robot: Robot, session: zenoh.Session
 ) -> None:
     """Not JSON, a JSON array, an unknown field, a wrong type, NaN, infinity, out of range, a
-    missing field: each an error reply naming the problem; the robot process stays up, ENABLED in
-    hold, its haptic gain and its joint setpoint unchanged."""
+    missing field, JSON nested 1501 deep, 100 000 nested brackets: each an error reply naming the
+    problem (no RecursionError), with the operating state but for the one too long to be read; the
+    robot process stays up, ENABLED in hold, its haptic gain and its joint setpoint unchanged."""
     with collect(session, k("**")) as c:
         before = ok(session, "enable")["state"]
         # the hold setpoint the robot took on enabling (a setpoint from after the enable's reply)
@@ -455,7 +490,10 @@ def test_malformed_queries_are_refused_with_the_problem_and_change_nothing(
             assert reply["error"].startswith(f"{verb} payload"), reply["error"]
             for w in words:
                 assert w in reply["error"], (payload, reply["error"])
-            assert reply["state"]["state"] == "ENABLED"
+            if len(payload) > P.MAX_INBOUND_BYTES:  # refused unread: no state (a snapshot costs)
+                assert reply["state"] is None
+            else:
+                assert reply["state"]["state"] == "ENABLED", (verb, payload[:40], reply["state"])
         t = time.monotonic()
         assert c.wait(lambda m: m.key == k(P.ARM_SETPOINT_JS), 5.0, after=t)
         sp1 = c.snapshot(k(P.ARM_SETPOINT_JS))[-1].data["position"]
@@ -470,8 +508,9 @@ def test_malformed_queries_are_refused_with_the_problem_and_change_nothing(
 
 def test_garbage_on_the_servo_stream_is_dropped_and_reported(robot: Robot, session: zenoh.Session) -> None:
     """Garbage, a wrong shape, NaN, and a good setpoint outside pivot mode published on
-    pivot/servo_jp: each is dropped with a 'dropped' event naming servo_jp; the process stays up
-    and arm/measured_js keeps flowing."""
+    pivot/servo_jp (signed): each is dropped with a 'dropped' event naming servo_jp; the same
+    unsigned, each with an 'unauthorised' event; the process stays up and arm/measured_js keeps
+    flowing."""
     bad = [
         b"garbage \x00\xff",
         b'{"seq": 1, "position": [0.0, 0.0, 0.0]}',
@@ -485,10 +524,16 @@ def test_garbage_on_the_servo_stream_is_dropped_and_reported(robot: Robot, sessi
         try:
             for payload in bad:
                 t = time.monotonic()
-                pub.put(payload)
+                pub.put(payload, attachment=signer().attachment(k(P.PIVOT_SERVO_JP), payload))
                 ev = c.wait(is_event("dropped"), 2.0, after=t)
                 assert ev is not None, payload
                 assert "servo_jp" in ev.data["detail"]
+            for payload in bad:
+                t = time.monotonic()
+                pub.put(payload)
+                ev = c.wait(is_event("unauthorised"), 2.0, after=t)
+                assert ev is not None, payload
+                assert "pivot/servo_jp: missing" in ev.data["detail"]
         finally:
             pub.undeclare()
         details = [m.data["detail"] for m in c.snapshot(k(P.EVENTS)) if m.data["kind"] == "dropped"]
@@ -655,12 +700,14 @@ def test_events_seq_increases_while_events_come_from_both_threads(session: zenoh
         try:
             seq = 0
             t0 = time.monotonic()
+            key = k(P.PIVOT_SERVO_JP)
             while time.monotonic() - t0 < 2.0:
                 for target in ([0.1, 0.0, 0.0, 0.0], [0.0, 0.0, -0.01, 0.0]):
-                    pub.put(json.dumps({"seq": seq, "position": target}))
+                    payload = json.dumps({"seq": seq, "position": target}).encode()
+                    pub.put(payload, attachment=signer().attachment(key, payload))
                     seq += 1
                 for _ in range(5):
-                    pub.put(b"garbage")
+                    pub.put(b"garbage", attachment=signer().attachment(key, b"garbage"))
                 time.sleep(0.002)
         finally:
             pub.undeclare()
@@ -671,3 +718,70 @@ def test_events_seq_increases_while_events_come_from_both_threads(session: zenoh
     seqs = [m.data["seq"] for m in msgs]
     backwards = sum(1 for a, b in itertools.pairwise(seqs) if b <= a)
     assert backwards == 0, f"{backwards} of {len(seqs)} events arrived after a later seq"
+
+
+# ------------------------------------------------------------------------------------ authority
+def test_the_robot_issues_a_private_credential_and_refuses_unsigned_commands(
+    robot: Robot, session: zenoh.Session
+) -> None:
+    """The robot issued PNEUMA_HOME/robots/arm1/commander.key, mode 0600. An unsigned enable is
+    refused ('unauthorised (missing)') with an unauthorised event naming cmd/enable, and the robot
+    stays DISABLED; everything it publishes, and its info, are read without the credential."""
+    path = default_path(ROBOT, robot.home)
+    assert path.stat().st_mode & 0o777 == 0o600
+    with collect(session, k("**")) as c:
+        good, reply = cmd(session, "enable", signed=False)
+        assert not good and reply["error"].startswith("unauthorised (missing): ")
+        ev = c.wait(is_event("unauthorised"), 5.0)
+        assert ev is not None and ev.data["detail"].startswith("cmd/enable: missing")
+        state = c.wait(is_state(lambda d: True), 5.0, after=ev.t)
+    assert state is not None and state.data["state"] == "DISABLED"
+    replies = list(session.get(k(P.INFO), timeout=CMD_TIMEOUT_S))
+    info = P.decode(P.RobotInfo, replies[0].ok.payload.to_bytes())
+    assert info.command_auth == P.AUTH_SCHEME and info.timing is not None
+
+
+def test_a_credential_others_may_read_is_refused_at_start(tmp_path: Path) -> None:
+    """pneuma robot --credential FILE with FILE mode 0644: the process exits 1, naming the file
+    and the chmod that fixes it, before it listens."""
+    from pneuma.robot.node.credential import issue
+
+    cred = issue(tmp_path / "commander.key", ROBOT)
+    assert cred.path is not None
+    os.chmod(cred.path, 0o644)
+    argv = ["robot", "--listen", f"tcp/127.0.0.1:{free_port()}", "--credential", str(cred.path)]
+    out = subprocess.run(
+        [sys.executable, "-m", "pneuma.robot.cli.main", *argv],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=dict(os.environ, PNEUMA_HOME=str(tmp_path / "home")),
+    )
+    assert out.returncode == 1, out
+    assert f"chmod 600 {cred.path}" in out.stderr and "ready" not in out.stdout
+
+
+# ---------------------------------------------------------------------------- state at once
+def test_a_stopped_stream_is_seen_to_hold_within_the_timeout_and_100_ms(
+    robot: Robot, session: zenoh.Session
+) -> None:
+    """Pivot mode streamed at 100 Hz for 0.5 s, then silence: the operating state that says hold
+    (last_event servo_timeout) reaches the client within servo_timeout + 100 ms of the last
+    setpoint, wall clock (the robot's and the client's: one host). Five runs, printed; the
+    median bounded (the 20 Hz state took 141-339 ms before it was published at once)."""
+    timeout_s = NOMINAL.safety.servo_timeout_s
+    seen: list[float] = []
+    with collect(session, *PIVOT_KEYS) as c:
+        pivot_mode(session, c)
+        for _ in range(5):
+            assert c.wait(lambda m: m.key == k(P.PIVOT_MEASURED_JS), 2.0)
+            with Streamer(session, c) as st:
+                time.sleep(0.5)
+            last = st.last_put
+            timed_out = is_state(lambda d: d["mode"] == "hold" and d["last_event"] == "servo_timeout")
+            held = c.wait(timed_out, 5.0, after=last)
+            assert held is not None, "never held"
+            seen.append(held.t - last)
+            ok(session, "mode", {"mode": "pivot"})
+    print("hold seen after the last setpoint (ms): " + ", ".join(f"{x * 1e3:.0f}" for x in seen))
+    assert float(np.median(seen)) <= timeout_s + 0.100, seen

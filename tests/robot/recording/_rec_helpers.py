@@ -19,7 +19,9 @@ from typing import Any
 
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812
+from pneuma.robot.node.auth import Signer
 from pneuma.robot.node.config import client_config
+from pneuma.robot.node.credential import CredentialError, default_path, load
 from pneuma.robot.recording.writer import timestamping
 
 READY_TIMEOUT_S = 20.0
@@ -147,15 +149,15 @@ def command(
     who: str | None = None,
     robot: str = ROBOT,
 ) -> tuple[bool, dict[str, Any]]:
-    """One command query: (ok, the reply as a dict)."""
-    replies = list(
-        s.get(
-            P.key(robot, P.CMD, verb),
-            payload=json.dumps(payload or {}),
-            attachment=None if who is None else who.encode(),
-            timeout=3.0,
-        )
-    )
+    """One command query, signed as ``who`` with the commander credential the robot keeps under
+    this PNEUMA_HOME (unsigned if there is none, as for a replay): (ok, the reply as a dict)."""
+    key = P.key(robot, P.CMD, verb)
+    body = json.dumps(payload or {}).encode()
+    try:
+        attachment = Signer(load(default_path(robot), robot), "test").attachment(key, body, sender=who)
+    except CredentialError:
+        attachment = None
+    replies = list(s.get(key, payload=body, attachment=attachment, timeout=3.0))
     assert len(replies) == 1, f"{verb}: {len(replies)} replies"
     r = replies[0]
     sample = r.ok if r.ok is not None else r.err

@@ -69,7 +69,7 @@ def test_a_1khz_robot_is_recorded_losing_nothing_a_witness_got_and_reads_back_wi
             assert ch.message_encoding == "json"
             schema = summary.schemas[ch.schema_id]
             assert schema.encoding == "jsonschema"
-            assert schema.name.startswith("pneuma.") and schema.name.endswith("/1")
+            assert schema.name.startswith("pneuma.") and schema.name.endswith(f"/{P.SCHEMA_VERSION}")
             model = S.model_for(ch.topic)
             assert model is not None, ch.topic
             assert json.loads(schema.data) == model.model_json_schema()
@@ -136,7 +136,7 @@ def test_the_pivot_stream_other_commanders_send_is_recorded_and_garbage_kept_raw
     assert summary.max_lag_ms is None and "no arrival timestamps" in summary.format()
     back = read_recording(path)
     assert [d["seq"] for _, d in back.topics[topic]] == [0, 1]
-    assert back.schemas[topic] == "pneuma.servo_pivot/1"
+    assert back.schemas[topic] == P.encoding_name("servo_pivot")
     assert back.malformed == {topic: 1}
     with open(path, "rb") as f:
         raws = [m.data for _, ch, m in make_reader(f).iter_messages() if ch.message_encoding == RAW_ENCODING]
