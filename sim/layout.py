@@ -19,16 +19,17 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
+from pneuma.robot.io.signals import ARM_VALVES, FORCEPS_VALVES, MASTER_VALVE, N_VALVES, SLAVE_VALVE
 from pneuma.robot.model.arm import slider_crank_core
 from pneuma.robot.model.params import RobotParams
 from pneuma.robot.model.params.pneumatics import Cylinder, Tube, VaneMotor
 from pneuma.sim.world import Environment
 
-N_ACT = 11
-ARM = slice(0, 6)
-FORCEPS = slice(6, 9)
-SLAVE = 9
-MASTER = 10
+N_ACT = N_VALVES  # one valve per actuator, in the same order
+ARM = ARM_VALVES
+FORCEPS = FORCEPS_VALVES
+SLAVE = SLAVE_VALVE
+MASTER = MASTER_VALVE
 N_CHAMBERS = 2 * N_ACT - 1  # the bellows has one
 
 # Transmission kinds

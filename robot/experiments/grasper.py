@@ -10,8 +10,8 @@ import numpy as np
 from pneuma.robot.control.grasper import MasterController, SlaveController
 from pneuma.robot.experiments.rig import make_plant, run_loop
 from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
+from pneuma.robot.io.signals import SensorFrame
 from pneuma.robot.model import grasper as gm
-from pneuma.sim.sensors import SensorFrame
 from pneuma.sim.world import Environment, GripperObject, OperatorHand
 
 SETTLE_S = 0.5

@@ -21,15 +21,14 @@ from pneuma.robot.control.calibration import calibration_kind
 from pneuma.robot.control.forceps import ForcepsController, ForcepsFriction
 from pneuma.robot.control.grasper import MasterController, SlaveController
 from pneuma.robot.control.stability import beta_limit
+from pneuma.robot.io import SAFE_VOLTS, RobotIO, SensorFrame, SimControls
 from pneuma.robot.model import arm as am
 from pneuma.robot.model import forceps as fm
 from pneuma.robot.model import pivot as pv
 from pneuma.robot.model.params import NOMINAL, RobotParams
 from pneuma.robot.protocol import Instrument, Mode, State
-from pneuma.robot.runtime.io import SAFE_VOLTS, RobotIO
 from pneuma.robot.runtime.limits import limit_motion
 from pneuma.robot.runtime.states import transition
-from pneuma.sim.sensors import SensorFrame
 
 F64 = NDArray[np.float64]
 IK_EVERY_TICKS = 5
@@ -231,7 +230,7 @@ class RobotCore:
                 return allowed
             pose = am.forward(self.q, self.p.arm)
             self.rcm = pose.p_base_tip.copy()  # seed 002 2.3: the tip, by eq. (1), is the RCM
-            if hasattr(self.io, "set_trocar"):
+            if isinstance(self.io, SimControls):
                 self.io.set_trocar(self.rcm)
             self._event("rcm_registered", ", ".join(f"{v:.4f}" for v in self.rcm))
             return OK
@@ -262,7 +261,8 @@ class RobotCore:
     def set_grip(self, closure: float) -> Result:
         with self.lock:
             self.grip = closure
-            self.io.set_grip(closure)
+            if isinstance(self.io, SimControls):  # on hardware the grip is the operator's own hand
+                self.io.set_grip(closure)
             return OK
 
     def set_forceps(self, q_rad: F64) -> Result:
@@ -294,7 +294,7 @@ class RobotCore:
 
     def set_jig(self, jig: str) -> Result:
         with self.lock:
-            if not hasattr(self.io, "set_jig"):
+            if not isinstance(self.io, SimControls):
                 return Result(False, "the force-sensor jigs exist only in simulation")
             self.io.set_jig(jig)
             self._event("jig", jig)
@@ -302,7 +302,7 @@ class RobotCore:
 
     def set_hand_guide_force(self, force: F64) -> Result:
         with self.lock:
-            if self.io.kind != "sim":
+            if not isinstance(self.io, SimControls):
                 return Result(False, "an applied hand-guiding force exists only in simulation")
             self.io.set_hand_guide_force(np.asarray(force, dtype=float))
             return OK

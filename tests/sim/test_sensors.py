@@ -7,11 +7,12 @@ import math
 import numpy as np
 import pytest
 from _simtools import CENTRE_V, centre, rest_state
+from pneuma.robot.io.signals import SensorFrame
 from pneuma.robot.model.params import NOMINAL
 from pneuma.sim import kernel
 from pneuma.sim import layout as lay
 from pneuma.sim.plant import Plant
-from pneuma.sim.sensors import SensorFrame, SensorModel
+from pneuma.sim.sensors import SensorModel
 from pneuma.sim.world import Environment, Mismatch
 
 SP = NOMINAL.sensors

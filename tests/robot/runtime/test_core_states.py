@@ -11,15 +11,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from pneuma.robot.io import GroundTruth, SensorFrame
 from pneuma.robot.model import arm as am
 from pneuma.robot.model import pivot as pv
 from pneuma.robot.model.params import NOMINAL
 from pneuma.robot.protocol import Mode, State
 from pneuma.robot.runtime.core import RobotCore, Snapshot
-from pneuma.robot.runtime.io import SimIO
 from pneuma.robot.runtime.states import TRANSITIONS
-from pneuma.sim.plant import Truth
-from pneuma.sim.sensors import SensorFrame
+from pneuma.sim.robot_io import SimIO
 
 DT = 1e-3
 SAFETY = NOMINAL.safety
@@ -52,7 +51,7 @@ class TestIO:
         self._last = frame
         return frame
 
-    def truth(self) -> Truth:
+    def truth(self) -> GroundTruth:
         return self.sim.truth()
 
     def set_hand_guide_force(self, force_base_n: np.ndarray) -> None:
@@ -61,8 +60,11 @@ class TestIO:
     def set_grip(self, closure: float) -> None:
         self.sim.set_grip(closure)
 
-    def set_trocar(self, rcm_m: np.ndarray | None) -> None:
-        self.sim.set_trocar(rcm_m)
+    def set_trocar(self, p_base_rcm_m: np.ndarray | None) -> None:
+        self.sim.set_trocar(p_base_rcm_m)
+
+    def set_jig(self, jig: str) -> None:
+        self.sim.set_jig(jig)
 
     def close(self) -> None:
         self.sim.close()
@@ -150,7 +152,7 @@ def to_state(rig: Rig, state: State) -> None:
 
 def gauge_max(rig: Rig) -> float:
     """The highest true chamber pressure, Pa gauge (chambers that exist)."""
-    p = rig.io.truth().pressure_pa - ATM_PA
+    p = rig.io.sim.plant.truth().pressure_pa - ATM_PA
     return float(np.max(p))
 
 

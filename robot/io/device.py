@@ -6,17 +6,15 @@ from __future__ import annotations
 
 import threading
 
-import numpy as np
 import zenoh
 from pneuma.robot import protocol
+from pneuma.robot.io.signals import F64, SensorFrame
 from pneuma.robot.rawio import Calibration, RawSensors, RawValves, sensors_key, valves_key, volts_to_dac
-from pneuma.sim.plant import Truth
-from pneuma.sim.sensors import SensorFrame
-
-F64 = np.ndarray
 
 
 class DeviceIO:
+    """Implements :class:`pneuma.robot.io.base.RobotIO`; it has no simulation controls."""
+
     kind = "device"
 
     def __init__(self, session: zenoh.Session, robot_id: str, calibration: Calibration | None = None) -> None:
@@ -48,15 +46,6 @@ class DeviceIO:
         with self._lock:
             raw = self._raw
         return None if raw is None else self.cal.to_frame(raw, 0.0)
-
-    def truth(self) -> Truth | None:
-        return None
-
-    def set_hand_guide_force(self, force_base_n: F64) -> None:
-        raise RuntimeError("a hand-guiding force is applied by a person on real hardware")
-
-    def set_grip(self, closure: float) -> None:
-        """On hardware the operator's own hand grips the handle: nothing to set."""
 
     def close(self) -> None:
         self._sub.undeclare()
