@@ -3,14 +3,16 @@
 A board (a microcontroller with zenoh-pico, a DAQ host, or ``pneuma sim-device``) publishes one
 sensor frame per loop tick in raw counts, and takes valve commands in DAC counts; both carry
 sequence numbers. The board keeps its own watchdog: with no valid command for
-``BOARD_WATCHDOG_S`` it puts every valve in the safe state (centred, dump valve open). The counts'
-calibration to SI lives on the robot side (:class:`Calibration`), so a board needs none.
+``BOARD_WATCHDOG_S`` it puts every valve in the safe state, centred with the dump valve closed, so
+each chamber keeps its air and an inserted tool stays where it is when the robot process stalls; the
+board vents only when a command asks for it (``"vent": true``). The counts' calibration to SI lives
+on the robot side (:class:`Calibration`), so a board needs none.
 
 Keys (``<id>`` the robot's id):
 
 - ``pneuma/<id>/io/sensors`` (board ->): ``{"seq", "encoders": [6], "arm_pots": [6],
   "forceps_pots": [3], "grasper_encoder", "master_encoder", "pressures": [22]}``, integers;
-  pressures are [a, b] per actuator, in the actuator order of ``pneuma.sim.layout``.
+  pressures are [a, b] per actuator, in the valve order of :mod:`pneuma.robot.io.signals`.
 - ``pneuma/<id>/io/valves`` (-> board): ``{"seq", "dac": [11], "vent": bool}``, DAC counts
   0..4095 for 0..10 V.
 """
@@ -23,15 +25,16 @@ from typing import Annotated
 
 import numpy as np
 from numpy.typing import NDArray
+from pneuma.robot.io.signals import SensorFrame
 from pneuma.robot.model.params import NOMINAL, SensorParams
 from pneuma.robot.protocol import Message, key
-from pneuma.sim.sensors import SensorFrame
 from pydantic import Field
 
 F64 = NDArray[np.float64]
 SENSORS = "io/sensors"
 VALVES = "io/valves"
 BOARD_WATCHDOG_S = 0.030
+"""With no valid valve command for this long a board holds: valves centred, dump valve closed."""
 DAC_MAX = 4095
 DAC_FULL_SCALE_V = 10.0
 

@@ -1,9 +1,10 @@
 """``pneuma sim-device``: the plant as an IO board on the raw-IO protocol (pneuma.robot.rawio).
 
 Paced at the board's rate on the wall clock; each tick it applies the newest valid valve command
-(or, with none for 30 ms, the safe state: valves centred, dump valve open), steps the plant and
-publishes the sensor frame in raw counts. A real board (a microcontroller with zenoh-pico, a DAQ
-host) can replace it without changing the robot process.
+(or, with none for ``BOARD_WATCHDOG_S``, the safe state: valves centred with the dump valve closed,
+so the chambers keep their air and an inserted tool stays put; it vents only when a command asks),
+steps the plant and publishes the sensor frame in raw counts. A real board (a microcontroller with
+zenoh-pico, a DAQ host) can replace it without changing the robot process.
 """
 
 from __future__ import annotations
@@ -11,9 +12,9 @@ from __future__ import annotations
 import threading
 import time
 
-import numpy as np
 import zenoh
 from pneuma.robot import protocol
+from pneuma.robot.io.signals import SAFE_VOLTS
 from pneuma.robot.rawio import (
     BOARD_WATCHDOG_S,
     Calibration,
@@ -24,8 +25,6 @@ from pneuma.robot.rawio import (
 )
 from pneuma.sim.plant import Plant
 from pneuma.sim.world import Environment, GripperObject, Mismatch, OperatorHand
-
-SAFE_V = np.full(11, 5.0)
 
 
 class SimDevice:
@@ -53,7 +52,7 @@ class SimDevice:
         )
         self._sub = session.declare_subscriber(valves_key(robot_id), self._on_valves)
         self._safe = True
-        self.plant.step(SAFE_V)  # compile (or load) the kernel now, not on the first live tick
+        self.plant.step(SAFE_VOLTS)  # compile (or load) the kernel now, not on the first live tick
         self.cal.to_raw(self.plant.read())
 
     def _on_valves(self, sample: zenoh.Sample) -> None:
@@ -75,8 +74,8 @@ class SimDevice:
             if not self._safe:
                 self.watchdog_trips += 1
             self._safe = True
-            self.plant.set_vent(True)
-            frame = self.plant.step(SAFE_V)
+            self.plant.set_vent(False)  # hold: valves centred, the chambers keep their air
+            frame = self.plant.step(SAFE_VOLTS)
         else:
             self._safe = False
             self.plant.set_vent(cmd.vent)

@@ -89,7 +89,7 @@ def _pivot_run(port: int) -> tuple[float, float]:
         arm.session.declare_subscriber("pneuma/arm1/pivot/setpoint_js", on_setpoint)
         arm.take_control()
         arm.enable()
-        arm.home()  # a vented start leaves the arm drooped
+        arm.home()  # the pivot starts from the home pose
         arm.register_rcm(wait_still_s=30.0)  # the robot's clock, on which the tool comes to rest, may lag
         arm.set_mode("pivot")
         time.sleep(0.2)
