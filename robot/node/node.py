@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
+from pneuma.robot.io import SimControls
 from pneuma.robot.model.actuators import ACTUATOR_NAMES
 from pneuma.robot.model.pivot import default_rcm
 from pneuma.robot.model.rotations import quat_wxyz
@@ -410,8 +411,8 @@ class RobotNode:
             )
         if s.pivot_setpoint is not None:
             self._put(P.PIVOT_SETPOINT_JS, P.PivotState, stamp=s.stamp, position=_list(s.pivot_setpoint))
-        truth = self.core.io.truth()
-        if truth is not None:
+        if isinstance(self.core.io, SimControls):
+            truth = self.core.io.truth()
             self._put(
                 P.SIM_TRUTH,
                 P.SimTruth,

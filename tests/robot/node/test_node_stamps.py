@@ -17,8 +17,8 @@ from pneuma.robot.model.params import NOMINAL
 from pneuma.robot.node.credential import issue
 from pneuma.robot.node.node import RobotNode
 from pneuma.robot.runtime.core import RobotCore
-from pneuma.robot.runtime.io import SimIO
 from pneuma.robot.runtime.loop import Pacer
+from pneuma.sim.robot_io import SimIO
 
 ROBOT = "arm1"
 DT = 1e-3
