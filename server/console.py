@@ -23,8 +23,10 @@ from pneuma.robot.model.params import NOMINAL, PivotParams
 from pneuma.robot.node.auth import CredentialRing
 from pneuma.server.access.audit import AuditLog
 from pneuma.server.access.lease import LeaseTable, Via
+from pneuma.server.access.limits import RECORDING
 from pneuma.server.access.tokens import Identity, TokenStore
 from pneuma.server.bridge import Bridge, RobotLink
+from pneuma.server.recordings import RecordingRefusedError, Recordings
 
 WITHDRAWN_M = 0.010
 """Pivot setpoints may put the tip up to 10 mm outside the RCM (withdrawn from the trocar); between
@@ -55,6 +57,15 @@ class ConflictError(ConsoleError):
 
 class InvalidError(ConsoleError):
     status = 422
+
+
+class StorageError(ConsoleError):
+    status = 507
+
+
+def _refusal(exc: RecordingRefusedError) -> ConsoleError:
+    kinds: dict[str, type[ConsoleError]] = {"forbidden": ForbiddenError, "storage": StorageError}
+    return kinds.get(exc.kind, ConflictError)(exc.detail)
 
 
 def pivot_params(info: P.RobotInfo | None) -> PivotParams:
@@ -89,12 +100,7 @@ class Console:
         self.leases = LeaseTable(clock)
         self.leases.on_change = self._lease_changed
         self.lease_listeners: list[Callable[[str, str | None, str | None], None]] = []
-        self.recordings: dict[str, Any] = {}
-        self.recording_paths: dict[str, Path] = {}
-        self.recording_since: dict[str, float] = {}
-        self.last_recording: dict[str, str] = {}
-        self.recordings_dir = recordings_dir
-        self._rec_lock = threading.Lock()
+        self.recordings = Recordings(session, recordings_dir, audit, clock)
         self.public_url = ""
         """The console's address as users reach it, for the links it hands out."""
         self._stop = threading.Event()
@@ -178,8 +184,9 @@ class Console:
             cb(robot_id, old, new)
 
     def _tick_loop(self) -> None:
-        while not self._stop.wait(0.5):
+        while not self._stop.wait(RECORDING.check_period_s):
             self.leases.tick()
+            self.recordings.enforce()
 
     # ------------------------------------------------------------------------------ commands
     def _require_operator(self, who: Identity, robot_id: str, what: str, via: str = "") -> None:
@@ -270,66 +277,34 @@ class Console:
         return self.set_pivot(who, robot_id, _setpoint(new), via)
 
     # ---------------------------------------------------------------------------- recording
-    def recording_status(self, robot_id: str) -> P.RecordingStatus:
+    def recording_status(self, robot_id: str, who: Identity | None = None) -> P.RecordingStatus:
+        """The robot's recording as ``who`` may see it (the server path only for operators)."""
         self.link(robot_id)
-        rec = self.recordings.get(robot_id)
-        if rec is None or not rec.running:
-            return P.RecordingStatus(recording=False, path=self.last_recording.get(robot_id))
-        counts = rec.counts()
-        return P.RecordingStatus(
-            recording=True,
-            path=str(self.recording_paths[robot_id]),
-            messages=sum(counts.values()),
-            seconds=self.leases.clock() - self.recording_since[robot_id],
-        )
+        return self.recordings.status(robot_id, who)
 
     def start_recording(self, who: Identity, robot_id: str, via: Via) -> P.RecordingStatus:
         """Record everything the robot publishes (and every command, with its sender) to an MCAP
         file under PNEUMA_HOME/recordings. Needs the operator role, not the lease: it moves nothing."""
-        from pneuma.robot.recording.writer import Recorder, RecordingError
-
         self.link(robot_id)
         self._require_operator(who, robot_id, "record", via)
-        with self._rec_lock:
-            rec = self.recordings.get(robot_id)
-            if rec is not None and rec.running:
-                raise ConflictError(
-                    f"{robot_id} is already being recorded to {self.recording_paths[robot_id]}"
-                )
-            stamp = time.strftime("%Y%m%d-%H%M%S")
-            path = self.recordings_dir / f"{robot_id}-{stamp}.mcap"
-            try:
-                rec = Recorder().start(self.bridge.session, robot_id, path)
-            except (RecordingError, OSError) as exc:
-                self.audit.append(who.name, robot_id, "record", False, str(exc), via=via)
-                raise ConflictError(f"cannot record {robot_id}: {exc}") from None
-            self.recordings[robot_id] = rec
-            self.recording_paths[robot_id] = path
-            self.recording_since[robot_id] = self.leases.clock()
-        self.audit.append(who.name, robot_id, "record", True, str(path), via=via)
-        return self.recording_status(robot_id)
+        try:
+            return self.recordings.start(who, robot_id, via)
+        except RecordingRefusedError as exc:
+            raise _refusal(exc) from None
 
     def stop_recording(self, who: Identity, robot_id: str, via: Via) -> P.RecordingStatus:
+        """Stop the recording: its owner, or the robot's lease holder, may."""
         self.link(robot_id)
         self._require_operator(who, robot_id, "record stop", via)
-        with self._rec_lock:
-            rec = self.recordings.pop(robot_id, None)
-            if rec is None or not rec.running:
-                raise ConflictError(f"{robot_id} is not being recorded")
-            summary = rec.stop()
-            path = str(self.recording_paths.pop(robot_id))
-            self.last_recording[robot_id] = path
-        detail = f"{path}: {summary.format().splitlines()[0] if summary.format() else ''}"
-        self.audit.append(who.name, robot_id, "record stop", True, detail, via=via)
-        return P.RecordingStatus(
-            recording=False, path=path, messages=summary.messages, seconds=summary.duration_s
-        )
+        lease = self.leases.holder(robot_id)
+        try:
+            return self.recordings.stop(who, robot_id, via, None if lease is None else lease.holder)
+        except RecordingRefusedError as exc:
+            raise _refusal(exc) from None
 
     def close(self) -> None:
         self._stop.set()
-        for rec in list(self.recordings.values()):
-            if rec.running:
-                rec.stop()
+        self.recordings.close()
         self.bridge.close()
 
 

@@ -187,9 +187,9 @@ class OperatorPanel:
 
     def _toggle_recording(self) -> None:
         rid = self.link.id
-        if self.console.recording_status(rid).recording:
+        if self.console.recording_status(rid, self.who).recording:
             if self._do("stop recording", lambda: self.console.stop_recording(self.who, rid, "browser")):
-                st = self.console.recording_status(rid)
+                st = self.console.recording_status(rid, self.who)
                 self.client.add_notification(
                     title="Recording saved", body=str(st.path), color="green", auto_close_seconds=10.0
                 )
@@ -267,12 +267,12 @@ class OperatorPanel:
         self.take.visible = not mine
         self.take.label = "Take control" if lease.holder is None else "Take over control"
         self.release.visible = mine
-        rec = self.console.recording_status(self.link.id)
+        rec = self.console.recording_status(self.link.id, self.who)
         self.rec_button.label = "Stop recording" if rec.recording else "Start recording"
         if rec.recording:
             rtext = f"recording **{rec.seconds or 0:.0f} s**, {rec.messages or 0} messages to `{rec.path}`"
         elif rec.path:
-            rtext = f"last recording: `{rec.path}`"
+            rtext = f"last recording: `{rec.path}` ({rec.stopped_because})"
         else:
             rtext = "Records everything the robot publishes and every command (MCAP)."
         if self.rec_md.content != rtext:

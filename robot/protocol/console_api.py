@@ -97,12 +97,21 @@ class CommandResult(Message):
 
 
 class RecordingStatus(Message):
-    """``/api/robots/{id}/recording``: whether the console records the robot, and where."""
+    """``/api/robots/{id}/recording``: whether the console records the robot (or what it recorded
+    last), who started it, and why the last one stopped."""
 
     recording: bool
-    path: str | None = None
+    name: str | None = Field(default=None, description="The recording's file name.")
+    path: str | None = Field(
+        default=None, description="Where the console keeps it; shown to operators only, not monitors."
+    )
+    started_by: str | None = None
+    stopped_because: str | None = Field(
+        default=None, description="Why the last recording stopped: who stopped it, or the cap it reached."
+    )
     messages: int | None = None
     seconds: Finite | None = None
+    bytes: int | None = None
 
 
 class ApiError(Message):
