@@ -367,7 +367,8 @@ def test_monitor_page_has_no_controls(context: BrowserContext, clean: Stack, who
     assert not buttons & CONTROLS, f"controls on a monitor page: {sorted(buttons & CONTROLS)}"
     for label in ("Haptic gain (exact)", "Mode", "Yaw (deg)"):
         expect(page.get_by_label(label, exact=True)).to_have_count(0)
-    assert page.evaluate("() => window.PNEUMA && window.PNEUMA.token") is None  # keys.js stays idle
+    assert page.evaluate("() => window.PNEUMA.view") == "monitor"  # keys.js stays idle
+    assert s.tokens[who] not in page.content(), "the page never holds its token"
 
 
 def test_pages_need_a_valid_token(context: BrowserContext, clean: Stack) -> None:
@@ -404,7 +405,7 @@ def test_escape_estops_the_robot_whoever_holds_the_lease(context: BrowserContext
     page = open_view(context, s, "operator", "alice")
     expect(page.get_by_text(re.compile(r"bob\s+holds control"))).to_be_visible()
     expect(status(page)).to_contain_text(re.compile(r"state\s+ENABLED"))
-    with page.expect_response(lambda r: r.url.endswith(f"{API}/estop")) as estop:
+    with page.expect_response(lambda r: r.url.endswith(f"/robots/{ROBOT}/operator/estop")) as estop:
         page.keyboard.press("Escape")
     assert estop.value.status == 200, estop.value.text()
     st = s.wait_state(lambda v: v["operating_state"]["state"] == "FAULT", timeout=30)

@@ -1,11 +1,15 @@
 // Keyboard shortcuts on the operator view: Esc is the e-stop (any operator, lease or not); the arrow
 // keys nudge the pivot target's yaw and pitch by 1 deg, PageUp/PageDown its depth by 2 mm, Shift x5.
+// They post to the page's own routes (its path + /estop, /nudge), which its HttpOnly cookie reaches:
+// the page never holds the token.
 "use strict";
 (function () {
-  const boot = window.PNEUMA || {};
-  if (boot.view !== "operator" || !boot.token) return;
-  const api = "/api/robots/" + encodeURIComponent(boot.robot);
-  const headers = { Authorization: "Bearer " + boot.token, "Content-Type": "application/json" };
+  const el = document.getElementById("pneuma-boot");
+  const boot = el ? JSON.parse(el.textContent) : {};
+  window.PNEUMA = boot;
+  if (boot.view !== "operator") return;
+  const base = window.location.pathname.replace(/\/+$/, "");
+  const headers = { "Content-Type": "application/json" };
   const DEG = Math.PI / 180;
 
   function typing(ev) {
@@ -18,7 +22,12 @@
   }
 
   function post(path, body) {
-    return fetch(api + path, { method: "POST", headers, body: body ? JSON.stringify(body) : "{}" });
+    return fetch(base + path, {
+      method: "POST",
+      headers,
+      credentials: "same-origin",
+      body: body ? JSON.stringify(body) : "{}",
+    });
   }
 
   window.addEventListener(
@@ -40,7 +49,7 @@
         PageDown: { d_depth_m: -k * 0.002 },
       }[ev.key];
       if (nudge) {
-        post("/pivot/nudge", nudge);
+        post("/nudge", nudge);
         ev.preventDefault();
         ev.stopPropagation();
       }

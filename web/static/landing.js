@@ -1,23 +1,18 @@
 // The landing page: the robots the console bridges, with links to their operator and monitor views.
+// Its token was exchanged for an HttpOnly cookie (scoped to /robots) when it was opened with
+// ?token=: the page never holds it, and its links need none.
 "use strict";
 (function () {
-  const params = new URLSearchParams(window.location.search);
-  const token = params.get("token");
   const message = document.getElementById("message");
   const table = document.getElementById("robots");
   const form = document.getElementById("token-form");
+  const who = document.getElementById("who");
 
   form.addEventListener("submit", (ev) => {
     ev.preventDefault();
     const t = document.getElementById("token-input").value.trim();
-    if (t) window.location.search = "?token=" + encodeURIComponent(t);
+    if (t) window.location.assign("/?token=" + encodeURIComponent(t)); // exchanged, dropped from the URL
   });
-
-  if (!token) {
-    message.textContent = "This console needs an access token.";
-    form.hidden = false;
-    return;
-  }
 
   function cell(row, text, cls) {
     const td = document.createElement("td");
@@ -29,7 +24,7 @@
 
   function link(td, href, text) {
     const a = document.createElement("a");
-    a.href = href + "?token=" + encodeURIComponent(token);
+    a.href = href;
     a.textContent = text;
     a.className = "view";
     td.appendChild(a);
@@ -38,18 +33,20 @@
   async function refresh() {
     let resp;
     try {
-      resp = await fetch("/api/robots", { headers: { Authorization: "Bearer " + token } });
+      resp = await fetch("/robots", { credentials: "same-origin" });
     } catch (e) {
       message.textContent = "The console does not answer: " + e;
-      return;
+      return false;
     }
     if (resp.status === 401) {
-      message.textContent = "The token was refused (unknown or revoked).";
+      message.textContent = "This console needs an access token.";
       form.hidden = false;
       table.hidden = true;
-      return;
+      return false;
     }
-    const robots = await resp.json();
+    const listed = await resp.json();
+    who.textContent = listed.who + " (" + listed.role + ")";
+    const robots = listed.robots;
     const body = table.querySelector("tbody");
     body.replaceChildren();
     for (const r of robots) {
@@ -62,14 +59,17 @@
       cell(row, r.mode || "-");
       cell(row, r.lease.holder ? r.lease.holder + " (" + r.lease.via + ")" : "free");
       const views = cell(row, "");
-      link(views, "/robots/" + r.id + "/operator", "operator");
-      link(views, "/robots/" + r.id + "/monitor", "monitor");
+      const base = "/robots/" + encodeURIComponent(r.id);
+      if (listed.role === "operator") link(views, base + "/operator", "operator");
+      link(views, base + "/monitor", "monitor");
       body.appendChild(row);
     }
     message.textContent = robots.length ? "" : "No robot found yet on Zenoh (start one with pneuma robot).";
     table.hidden = robots.length === 0;
+    return true;
   }
 
-  refresh();
-  setInterval(refresh, 2000);
+  refresh().then((ok) => {
+    if (ok) setInterval(refresh, 2000);
+  });
 })();
