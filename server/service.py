@@ -16,11 +16,13 @@ from pneuma.robot.errors import ParameterError
 from pneuma.robot.node.auth import CredentialRing
 from pneuma.robot.node.config import DEFAULT_ENDPOINT
 from pneuma.server.access.audit import AuditLog
+from pneuma.server.access.limits import WEB
 from pneuma.server.access.tokens import TokenStore
 from pneuma.server.app import create_app
 from pneuma.server.bridge import RobotLink
 from pneuma.server.console import Console
 from pneuma.server.home import audit_path, pneuma_home, recordings_dir, tokens_path
+from pneuma.server.tls import TlsFiles
 from pneuma.server.viewer import NotifyColor, Viewer
 
 NOTIFY_KINDS: dict[str, NotifyColor] = {
@@ -141,18 +143,35 @@ def build(
     return service
 
 
-def serve(service: Service, host: str, port: int, ready: threading.Event | None = None) -> None:
-    """Run the HTTP server until interrupted; prints one ``ready`` line when it listens."""
+def serve(
+    service: Service,
+    host: str,
+    port: int,
+    ready: threading.Event | None = None,
+    tls: TlsFiles | None = None,
+) -> None:
+    """Run the HTTP server (HTTPS with ``tls``) until interrupted; prints one ``ready`` line when it
+    listens."""
     check_port_free(host, port)
     app = create_app(service.console, service.viewers)
-    config = uvicorn.Config(app, host=host, port=port, log_level="warning", ws="websockets", lifespan="off")
+    config = uvicorn.Config(
+        app,
+        host=host,
+        port=port,
+        log_level="warning",
+        ws="websockets",
+        lifespan="off",
+        ws_max_size=WEB.max_ws_message_bytes,
+        ssl_certfile=None if tls is None else str(tls.cert),
+        ssl_keyfile=None if tls is None else str(tls.key),
+    )
     server = uvicorn.Server(config)
 
     def announce() -> None:
         while not server.started and not server.should_exit:
             time.sleep(0.02)
         if server.started:
-            print(f"pneuma server: ready on http://{host}:{port}", flush=True)
+            print(f"pneuma server: ready on {'https' if tls else 'http'}://{host}:{port}", flush=True)
             if ready is not None:
                 ready.set()
 
