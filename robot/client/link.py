@@ -78,7 +78,8 @@ class RobotLink:
         self._servo_lock = threading.Lock()
         self._servo_last: float | None = None
         self.stream_max_gap_s = 0.0
-        """Longest silence of the pivot stream while it was on (the robot's watchdog is 50 ms)."""
+        """Largest gap between consecutive pivot messages of one stream (a target set until the robot
+        leaves pivot mode or the target is cleared); the robot's watchdog is 50 ms."""
         self._commander: Any = None
         self._prefix_len = len(P.key(robot_id)) + 1
         self._sub = session.declare_subscriber(P.key(robot_id, "**"), self._on_sample)
@@ -235,6 +236,7 @@ class RobotLink:
         """Send the pivot target once, if there is one and the robot is pivoting."""
         target = self.target
         if target is None:
+            self._servo_last = None  # the stream paused: its next message starts a new run, no gap
             return
         st = self.state()
         if st is None or st.state != P.State.ENABLED or st.mode != P.Mode.PIVOT:
