@@ -1,17 +1,32 @@
-"""The lockstep rig: one plant and the controllers under test, advanced tick by tick."""
+"""The lockstep rig: one plant and the robot's own runtime (:class:`Supervisor` over
+:class:`SimIO`), advanced tick by tick: no Zenoh, no threads, the figures are the robot's."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import numpy as np
+from pneuma.robot.control.arm import YawInertiaModel
+from pneuma.robot.control.config import ControllerConfig
+from pneuma.robot.control.forceps import ForcepsFriction
+from pneuma.robot.errors import PneumaError
 from pneuma.robot.experiments.spec import Progress
+from pneuma.robot.io.signals import SensorFrame
 from pneuma.robot.model.params import NOMINAL, RobotParams
+from pneuma.robot.protocol import Instrument, State
+from pneuma.robot.runtime.result import Result
+from pneuma.robot.runtime.supervisor import Supervisor
 from pneuma.sim.plant import Plant
-from pneuma.sim.sensors import SensorFrame
+from pneuma.sim.robot_io import SimIO
 from pneuma.sim.world import Environment, Mismatch
 
 TICK_S = 1e-3
+RATE_HZ = 1.0 / TICK_S
+
+
+class RobotRefusedError(PneumaError):
+    """The robot refused what an experiment asked of it, or left ENABLED during a run: the
+    experiment's figures would not be the robot's, so it stops with the robot's reason."""
 
 
 def make_plant(
@@ -48,6 +63,65 @@ def run_loop(
         u = control(t, frame)
         frame = plant.step(u)
         record(t + TICK_S, frame)
+        if k % every == 0:
+            progress(k / n)
+    progress(1.0)
+
+
+def supervisor(
+    plant: Plant,
+    instrument: Instrument = Instrument.WRIST_FORCEPS,
+    calibrations: Mapping[str, ForcepsFriction | YawInertiaModel] | None = None,
+    config: ControllerConfig | None = None,
+) -> Supervisor:
+    """The robot's runtime over ``plant`` (its controllers on the nominal parameters, as the robot
+    runs), ticked once at t = 0 for its first sensor frame and enabled: ENABLED in hold mode."""
+    sup = Supervisor(
+        SimIO(plant=plant),
+        params=plant.nominal,
+        instrument=instrument,
+        rate_hz=RATE_HZ,
+        calibrations=calibrations,
+        config=config,
+    )
+    sup.tick(0.0)
+    check(sup.command("enable"), "enable")
+    return sup
+
+
+def check(result: Result, what: str) -> None:
+    """Raise :class:`RobotRefusedError` if the robot refused ``what``."""
+    if not result.ok:
+        raise RobotRefusedError(f"the robot refused {what}: {result.reason}")
+
+
+def tick(sup: Supervisor, t: float) -> None:
+    """One tick of ``sup`` at ``t``; raises :class:`RobotRefusedError` if the robot leaves ENABLED (a
+    fault, a watchdog): what follows would not be what was asked."""
+    sup.tick(t)
+    if sup.state != State.ENABLED:
+        why = "; ".join(str(f) for f in sup.faults) or sup.last_event
+        raise RobotRefusedError(f"the robot went {sup.state.value} at t = {t:.3f} s: {why}")
+
+
+def run(
+    sup: Supervisor,
+    duration_s: float,
+    before_tick: Callable[[float], None],
+    after_tick: Callable[[float], None],
+    progress: Progress,
+) -> None:
+    """Tick ``sup`` for ``duration_s`` from its clock on, one tick every ``sup.dt_s``: at each
+    tick's time t, ``before_tick(t)`` (stream the setpoints), :func:`tick` (control, one plant
+    step, the new sensor frame), ``after_tick(t)`` (read the robot and the plant's truth)."""
+    n = round(duration_s / sup.dt_s)
+    t0 = sup.time_s
+    every = max(1, n // 100)
+    for k in range(1, n + 1):
+        t = t0 + k * sup.dt_s
+        before_tick(t)
+        tick(sup, t)
+        after_tick(t)
         if k % every == 0:
             progress(k / n)
     progress(1.0)
