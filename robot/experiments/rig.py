@@ -10,7 +10,7 @@ from pneuma.robot.control.arm import YawInertiaModel
 from pneuma.robot.control.config import ControllerConfig
 from pneuma.robot.control.forceps import ForcepsFriction
 from pneuma.robot.errors import PneumaError
-from pneuma.robot.experiments.spec import Progress
+from pneuma.robot.experiments.spec import Param, Progress
 from pneuma.robot.io.signals import SensorFrame
 from pneuma.robot.model.params import NOMINAL, RobotParams
 from pneuma.robot.protocol import Instrument, State
@@ -44,6 +44,12 @@ def make_plant(
         sensor_seed=seed + 1,
         noise=noise,
     )
+
+
+MISMATCH_SEED = Param(
+    0, 0, 999, "1", "which simulated instrument: the plant's mismatch draw (make_plant's seed)", integer=True
+)
+"""The experiments' parameter for :func:`make_plant`'s ``seed``."""
 
 
 def run_loop(
