@@ -1,5 +1,12 @@
 """Seed 001 section 7: the grasping master-slave's position control, torque estimation and
-bilateral experiments, and the haptic-gain stability limit of section 6."""
+bilateral experiments, and the haptic-gain stability limit of section 6.
+
+Each runs the robot's own runtime (:class:`pneuma.robot.runtime.supervisor.Supervisor`, grasper
+instrument) in lockstep with the plant: the slave's piston references go through its grasp stream
+(``servo_grasp_jp``); the bilateral runs are its teleoperation (the simulated operator's hand grips
+the master, :class:`pneuma.robot.control.teleop.GraspTeleop` wires master and slave). The estimates
+are read from the robot's grasp controllers, the truth from the plant.
+"""
 
 from __future__ import annotations
 
@@ -7,44 +14,56 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from pneuma.robot.control.grasper import MasterController, SlaveController
-from pneuma.robot.experiments.rig import make_plant, run_loop
+from pneuma.robot.experiments.rig import MISMATCH_SEED, check, make_plant, run, supervisor
 from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
-from pneuma.robot.io.signals import SensorFrame
 from pneuma.robot.model import grasper as gm
+from pneuma.robot.model.params import NOMINAL
+from pneuma.robot.protocol import Instrument, Mode
+from pneuma.robot.runtime.supervisor import Supervisor
+from pneuma.sim.plant import Plant
 from pneuma.sim.world import Environment, GripperObject, OperatorHand
 
 SETTLE_S = 0.5
 SENSOR_JIG_NM_PER_M = 200.0
 """The six-axis sensor's handle in the jaws (seed 001 Fig. 12): 80 mN m over 0.4 mm of piston
 travel. Stiffer than the organ's K_o (Table 3), as a force sensor is."""
+JUMP_MAX_M = NOMINAL.safety.grasp_servo_jump_max_m
 
 
 def _rmse(a: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(a))))
 
 
+def _robot(plant: Plant) -> Supervisor:
+    """The robot's runtime over ``plant`` with the grasper instrument, enabled in hold mode."""
+    return supervisor(plant, instrument=Instrument.GRASPER)
+
+
+def _servo(sup: Supervisor, x_s_m: float) -> None:
+    check(sup.servo_grasp_jp(x_s_m), "a slave piston setpoint")
+
+
 def run_free(p: dict[str, float], progress: Progress) -> Outcome:
     """A sinusoid with nothing between the jaws; the estimate should read zero (7.1, Fig. 10-11)."""
-    plant = make_plant()
-    slave = SlaveController(plant.nominal)
-    u = np.full(11, 5.0)
+    plant = make_plant(seed=int(p["mismatch_seed"]))
+    sup = _robot(plant)
+    slave = sup.grasp.slave
     amp, off = math.radians(p["amplitude_deg"]), math.radians(p["offset_deg"])
     comp: list[float] = []
     raw: list[float] = []
+    t0 = sup.time_s + sup.dt_s  # the first tick of the run: the sinusoid's time 0
 
-    def control(t: float, f: SensorFrame) -> np.ndarray:
-        phi = off + amp * math.sin(2 * math.pi * p["freq_hz"] * max(t - SETTLE_S, 0.0))
-        u[9] = slave.step(f.grasper_encoder_m, f.pressure_gauge_pa, gm.piston_position(phi))
-        return u
+    def stream(t: float) -> None:
+        phi = off + amp * math.sin(2 * math.pi * p["freq_hz"] * max(t - t0 - SETTLE_S, 0.0))
+        _servo(sup, gm.piston_position(phi))
 
-    def record(t: float, f: SensorFrame) -> None:
-        if t > SETTLE_S + 0.5:
+    def record(t: float) -> None:
+        if t - t0 + sup.dt_s > SETTLE_S + 0.5:
             true = plant.truth().grasper_torque_nm
             comp.append(slave.tau_ext_nm - true)
             raw.append(slave.tau_ext_uncompensated_nm - true)
 
-    run_loop(plant, SETTLE_S + 0.5 + p["duration_s"], control, record, progress)
+    run(sup, SETTLE_S + 0.5 + p["duration_s"], stream, record, progress)
     return Outcome(
         metrics={
             "rmse_compensated_mnm": 1e3 * _rmse(np.array(comp)),
@@ -58,40 +77,47 @@ def run_free(p: dict[str, float], progress: Progress) -> Outcome:
 
 
 def _static_grasp(
-    angle_rad: float, torques_nm: list[float], hold_s: float, progress: Progress
+    angle_rad: float, torques_nm: list[float], hold_s: float, mismatch_seed: int, progress: Progress
 ) -> tuple[list[float], list[float], list[np.ndarray]]:
     """Grasp the sensor jig at ``angle_rad`` and hold each torque level for ``hold_s``.
 
     The slave is position-controlled; a torque is asked for by a reference past the contact,
-    x_sr = x_contact + tau / K_jig (eq. (17): no steady deviation). Returns, per level, the mean
-    estimated and true torques over the last half of the hold and the errors there.
+    x_sr = x_contact + tau / K_jig (eq. (17): no steady deviation), 0.2 mm before the contact while
+    settling. Each change of the reference is a step streamed as the robot takes it: at most
+    ``grasp_servo_jump_max_m`` a setpoint (a tick). Returns, per level, the mean estimated and true
+    torques over the last half of the hold and the errors there.
     """
     x_c = gm.piston_position(angle_rad)
     env = Environment(
         gripper_object=GripperObject(enabled=True, contact_x_s_m=x_c, stiffness_nm_per_m=SENSOR_JIG_NM_PER_M)
     )
-    plant = make_plant(env)
-    slave = SlaveController(plant.nominal)
-    u = np.full(11, 5.0)
+    plant = make_plant(env, seed=mismatch_seed)
+    sup = _robot(plant)
+    stroke = (0.0, plant.nominal.grasper.slave.x_s_max_m)
     n = len(torques_nm)
     est: list[list[float]] = [[] for _ in range(n)]
     true: list[list[float]] = [[] for _ in range(n)]
+    t0 = sup.time_s + sup.dt_s
+    x_sent = [sup.grasp.x_sr_m]
 
     def level(t: float) -> int:
-        return min(n - 1, int(max(t - SETTLE_S, 0.0) / hold_s))
+        return min(n - 1, int(max(t, 0.0) / hold_s))
 
-    def control(t: float, f: SensorFrame) -> np.ndarray:
-        x_sr = x_c - 0.2e-3 if t < SETTLE_S else x_c + torques_nm[level(t)] / SENSOR_JIG_NM_PER_M
-        u[9] = slave.step(f.grasper_encoder_m, f.pressure_gauge_pa, x_sr)
-        return u
+    def stream(t: float) -> None:
+        s = t - t0 - SETTLE_S
+        x_sr = x_c - 0.2e-3 if s < 0 else x_c + torques_nm[level(s)] / SENSOR_JIG_NM_PER_M
+        x_sr = min(max(x_sr, stroke[0]), stroke[1])  # the pre-contact point at 50 deg is past open
+        x_sent[0] += min(max(x_sr - x_sent[0], -JUMP_MAX_M), JUMP_MAX_M)
+        _servo(sup, x_sent[0])
 
-    def record(t: float, f: SensorFrame) -> None:
-        k = level(t - 1e-3)
-        if t > SETTLE_S and (t - SETTLE_S) - k * hold_s > hold_s / 2:
-            est[k].append(slave.tau_ext_nm)
+    def record(t: float) -> None:
+        s = t - t0 + sup.dt_s - SETTLE_S
+        k = level(s - 1e-3)
+        if s > 0 and s - k * hold_s > hold_s / 2:
+            est[k].append(sup.grasp.tau_ext_nm)
             true[k].append(plant.truth().grasper_torque_nm)
 
-    run_loop(plant, SETTLE_S + n * hold_s, control, record, progress)
+    run(sup, SETTLE_S + n * hold_s, stream, record, progress)
     errs = [np.array(e) - np.array(tr) for e, tr in zip(est, true, strict=True)]
     return [float(np.mean(e)) for e in est], [float(np.mean(tr)) for tr in true], errs
 
@@ -99,7 +125,9 @@ def _static_grasp(
 def run_static(p: dict[str, float], progress: Progress) -> Outcome:
     """Torque staircase 10-80 mN m at a fixed opening (7.2, Fig. 13)."""
     torques = [k * 1e-2 for k in range(1, 9)]
-    est, true, errs = _static_grasp(math.radians(p["angle_deg"]), torques, p["hold_s"], progress)
+    est, true, errs = _static_grasp(
+        math.radians(p["angle_deg"]), torques, p["hold_s"], int(p["mismatch_seed"]), progress
+    )
     all_err = np.concatenate(errs)
     return Outcome(
         metrics={"max_error_mnm": 1e3 * float(np.max(np.abs(all_err))), "rmse_mnm": 1e3 * _rmse(all_err)},
@@ -119,7 +147,9 @@ def run_angle(p: dict[str, float], progress: Progress) -> Outcome:
         def sub(frac: float, i: int = i) -> None:
             progress((i + frac) / len(angles))
 
-        _, _, errs = _static_grasp(math.radians(a), [p["torque_mnm"] * 1e-3], p["hold_s"], sub)
+        _, _, errs = _static_grasp(
+            math.radians(a), [p["torque_mnm"] * 1e-3], p["hold_s"], int(p["mismatch_seed"]), sub
+        )
         rmse.append(1e3 * _rmse(errs[0]))
         worst = max(worst, 1e3 * float(np.max(np.abs(errs[0]))))
     progress(1.0)
@@ -142,51 +172,63 @@ def bilateral_run(
     progress: Progress,
     stiffness_nm_per_m: float = SENSOR_JIG_NM_PER_M,
     grip: Callable[[float], float] | None = None,
+    mismatch_seed: int = 0,
+    beyond_limit: bool = False,
 ) -> dict[str, np.ndarray]:
-    """The operator's hand squeezes the master (``grip(t)``, default: close to just past the
-    contact, then squeeze and release twice as in 7.3); the slave follows (eq. (13)) and grasps the
-    object; the handle displays beta times the estimated torque (eq. (22)). Runs ``run_s`` and
-    returns the time series."""
+    """The robot teleoperated: the operator's hand squeezes the master (``grip(t)``, default:
+    close to just past the contact, then squeeze and release twice as in 7.3); the robot's
+    :class:`GraspTeleop` has the slave follow (eq. (13)) and grasp the object, and the handle
+    display beta times the estimated torque (eq. (22)). Runs ``run_s`` and returns the time series.
+
+    The haptic gain is set by the robot's ``set_haptic_gain``, which refuses a beta above the
+    loop's stability limit; ``beyond_limit`` (the stability check of section 6 only) sets it on the
+    teleoperation's master directly, past that refusal."""
     x_c = gm.piston_position(angle_rad)
     env = Environment(
         gripper_object=GripperObject(enabled=True, contact_x_s_m=x_c, stiffness_nm_per_m=stiffness_nm_per_m),
         hand=OperatorHand(enabled=True),
     )
-    plant = make_plant(env)
-    slave = SlaveController(plant.nominal)
-    master = MasterController(plant.nominal)
-    master.beta = beta
-    alpha = plant.nominal.grasper.alpha_1
-    u = np.full(11, 5.0)
+    plant = make_plant(env, seed=mismatch_seed)
+    sup = _robot(plant)
+    if beyond_limit and beta > sup.beta_max:
+        sup.grasp.beta = beta
+    else:
+        check(sup.set_haptic_gain(beta), f"the haptic gain {beta:g}")
+    check(sup.set_mode(Mode.TELEOP), "teleoperation")
+    teleop = sup.grasp
     log: dict[str, list[float]] = {
         k: [] for k in ("t_s", "tau_est", "tau_true", "tau_handle", "x_sr", "x_s", "x_m")
     }
+    t0 = sup.time_s + sup.dt_s
 
-    def control(t: float, f: SensorFrame) -> np.ndarray:
-        plant.set_hand_grip((grip or squeeze_twice)(t))
-        x_m = f.master_encoder_m
-        x_sr = alpha * master.filtered_x_m(x_m)
-        u[9] = slave.step(f.grasper_encoder_m, f.pressure_gauge_pa, x_sr)
-        u[10] = master.step(x_m, f.pressure_gauge_pa, slave.tau_ext_nm)
-        log["x_sr"].append(x_sr)
-        return u
+    def hand(t: float) -> None:
+        check(sup.set_grip((grip or squeeze_twice)(t - t0)), "the operator's grip")
 
-    def record(t: float, f: SensorFrame) -> None:
+    def record(t: float) -> None:
         tr = plant.truth()
-        log["t_s"].append(t)
-        log["tau_est"].append(slave.tau_ext_nm)
+        f = sup.frame
+        assert f is not None
+        log["t_s"].append(t - t0 + sup.dt_s)
+        log["x_sr"].append(teleop.x_sr_m)
+        log["tau_est"].append(teleop.tau_ext_nm)
         log["tau_true"].append(tr.grasper_torque_nm)
-        log["tau_handle"].append(master.displayed_torque_nm(f.master_encoder_m, f.pressure_gauge_pa))
+        log["tau_handle"].append(teleop.displayed_torque_nm(f.master_encoder_m, f.pressure_gauge_pa))
         log["x_s"].append(tr.grasper_x_s_m)
         log["x_m"].append(tr.master_x_m_m)
 
-    run_loop(plant, run_s, control, record, progress)
+    run(sup, run_s, hand, record, progress)
     return {k: np.array(v) for k, v in log.items()}
 
 
 def run_bilateral(p: dict[str, float], progress: Progress) -> Outcome:
     """Bilateral grasp of the sensor at beta = 12 (7.3, Fig. 15)."""
-    log = bilateral_run(p["beta"], math.radians(p["angle_deg"]), SETTLE_S + p["duration_s"], progress)
+    log = bilateral_run(
+        p["beta"],
+        math.radians(p["angle_deg"]),
+        SETTLE_S + p["duration_s"],
+        progress,
+        mismatch_seed=int(p["mismatch_seed"]),
+    )
     after = log["t_s"] > SETTLE_S + 0.5
     grasping = after & (log["tau_est"] > 0.01)
     ratio = (
@@ -221,6 +263,7 @@ EXPERIMENTS = [
             "offset_deg": Param(25.0, 0.0, 50.0, "deg", "mean opening"),
             "freq_hz": Param(0.5, 0.05, 3.0, "Hz", "frequency"),
             "duration_s": Param(6.0, 1.0, 60.0, "s", "scored duration"),
+            "mismatch_seed": MISMATCH_SEED,
         },
         paper={"rmse_compensated_mnm": 3.0, "rmse_uncompensated_mnm": 6.0},
         run=run_free,
@@ -233,6 +276,7 @@ EXPERIMENTS = [
         params={
             "angle_deg": Param(30.0, 5.0, 50.0, "deg", "opening at the sensor"),
             "hold_s": Param(1.5, 0.4, 10.0, "s", "time at each torque level"),
+            "mismatch_seed": MISMATCH_SEED,
         },
         paper={"max_error_mnm": 7.0},
         run=run_static,
@@ -245,6 +289,7 @@ EXPERIMENTS = [
         params={
             "torque_mnm": Param(56.0, 5.0, 80.0, "mN m", "grasp torque"),
             "hold_s": Param(1.5, 0.4, 10.0, "s", "time at each opening"),
+            "mismatch_seed": MISMATCH_SEED,
         },
         paper={"rmse_by_angle_mnm": "smaller at small angles"},
         run=run_angle,
@@ -258,6 +303,7 @@ EXPERIMENTS = [
             "beta": Param(12.0, 0.0, 34.0, "1", "haptic gain beta"),
             "angle_deg": Param(25.0, 5.0, 50.0, "deg", "opening at the sensor"),
             "duration_s": Param(8.0, 2.0, 60.0, "s", "duration of the squeezes"),
+            "mismatch_seed": MISMATCH_SEED,
         },
         paper={"rmse_estimation_mnm": 6.0, "display_ratio": 12.0},
         run=run_bilateral,
@@ -266,8 +312,9 @@ EXPERIMENTS = [
 ]
 
 
-def _hold_grasp(beta: float, duration_s: float, progress: Progress) -> np.ndarray:
-    """Hold a Table 3 organ (K_o) at 25 deg with a constant grip at ``beta``; the master's
+def _hold_grasp(beta: float, duration_s: float, mismatch_seed: int, progress: Progress) -> np.ndarray:
+    """The robot teleoperated, holding a Table 3 organ (K_o) at 25 deg with a constant grip at
+    ``beta`` (also above the robot's limit: this is the check of that limit); the master's
     displacement x_m over time (the loop's oscillation shows there first)."""
     log = bilateral_run(
         beta,
@@ -276,6 +323,8 @@ def _hold_grasp(beta: float, duration_s: float, progress: Progress) -> np.ndarra
         progress,
         stiffness_nm_per_m=60.2,
         grip=lambda t: 0.8 if t > 0.3 else 0.3,
+        mismatch_seed=mismatch_seed,
+        beyond_limit=True,
     )
     return log["x_m"]
 
@@ -307,7 +356,7 @@ def run_stability(p: dict[str, float], progress: Progress) -> Outcome:
         def sub(frac: float, i: int = i) -> None:
             progress((i + frac) / 2)
 
-        x = _hold_grasp(factor * beta_max, p["duration_s"], sub)
+        x = _hold_grasp(factor * beta_max, p["duration_s"], int(p["mismatch_seed"]), sub)
         rates.append(growth_rate_per_s(x, start_s=2.0))
     threshold = p["growth_threshold_per_s"]
     return Outcome(
@@ -337,9 +386,13 @@ EXPERIMENTS.append(
                 "envelope growth above which the loop does not settle (the slave's stick-slip keeps a "
                 "small limit cycle at any gain, so the test is growth, not silence)",
             ),
+            "mismatch_seed": MISMATCH_SEED,
         },
         paper={"beta_max": 34.5, "stable_at_0_9": True, "unstable_at_1_1": True},
         run=run_stability,
-        fast={"duration_s": 6.0},
+        fast={"duration_s": 10.0},
+        # at 6 s the growth at 0.9 beta_max is the approach to its limit cycle, not yet its
+        # settling: 0.004-0.017 /s over five sensor-noise draws, across the 0.01 threshold;
+        # at 10 s -0.002-0.001 (and at the default 12 s)
     )
 )
