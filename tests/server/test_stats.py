@@ -37,7 +37,7 @@ def link() -> Iterator[RobotLink]:
 def in_mode(link: RobotLink, mode: P.Mode) -> None:
     """The robot's state as the link sees it: ENABLED in ``mode``."""
     state = SimpleNamespace(state=P.State.ENABLED, mode=mode)
-    link.state = lambda: state  # type: ignore[method-assign]
+    link.state = lambda: state
 
 
 def stream(link: RobotLink, n: int, period_s: float = 0.01) -> None:
