@@ -1,0 +1,31 @@
+"""The numpy forms of the rotation helpers give what scipy gives (they replace it on the robot's
+publishing path): elementary rotations for every axis order, quaternions for random rotations and
+for the half-turns where the largest component changes."""
+
+from __future__ import annotations
+
+import numpy as np
+from pneuma.robot.model import rotations as r
+from scipy.spatial.transform import Rotation
+
+AXIS = {"x": 0, "y": 1, "z": 2}
+
+
+def test_elementary_matches_scipy() -> None:
+    rng = np.random.default_rng(0)
+    for axes in ("zxxyxy", "xyz", "zzz", "y"):
+        for _ in range(200):
+            angles = rng.uniform(-4.0, 4.0, len(axes))
+            rotvecs = np.zeros((len(axes), 3))
+            rotvecs[np.arange(len(axes)), [AXIS[a] for a in axes]] = angles
+            np.testing.assert_allclose(
+                r.elementary(axes, angles), Rotation.from_rotvec(rotvecs).as_matrix(), atol=1e-14
+            )
+
+
+def test_quaternion_matches_scipy_sign_included() -> None:
+    half_turns = [np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0])]
+    for R in [*Rotation.random(2000, random_state=1).as_matrix(), np.eye(3), *half_turns]:
+        q = r.quat_wxyz(R)
+        np.testing.assert_allclose(q, Rotation.from_matrix(R).as_quat(scalar_first=True), atol=1e-14)
+        assert abs(np.linalg.norm(q) - 1.0) < 1e-15
