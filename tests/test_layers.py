@@ -136,8 +136,7 @@ def test_the_server_imports_no_robot_command_line_module() -> None:
 
 @pytest.mark.xfail(
     strict=False,
-    reason="robot/runtime/core.py (668 lines) is being rewritten into robot/runtime/supervisor.py; "
-    "robot/recording/report.py is over too",
+    reason="robot/runtime/core.py (668 lines) is being rewritten into robot/runtime/supervisor.py",
 )
 def test_no_product_file_is_over_500_lines() -> None:
     """Every Python file of the product (robot/, sim/, server/, web/) has at most 500 lines."""

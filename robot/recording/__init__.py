@@ -13,4 +13,6 @@ the metadata record ``pneuma.robot_info``.
 - :mod:`.reader`: :func:`~.reader.read_recording` (per topic, decoded; gaps from ``seq``).
 - :mod:`.replay`: :class:`~.replay.Replay`, a recording played back on Zenoh as if it were the robot.
 - :mod:`.report`: one self-contained HTML report of a recording (and of an experiment).
+  It assembles the page from :mod:`.series` (the time series, paired by stamp), :mod:`.metrics`
+  (every metric, beside the paper's), :mod:`.plots` (inline PNG) and :mod:`.html_page` (the HTML).
 """
