@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from pneuma.robot.cli.common import ProgressBar
 from pneuma.robot.errors import ParameterError
 
 if TYPE_CHECKING:
@@ -66,7 +67,6 @@ def _rows_inertia(cal: YawInertiaModel, table: YawInertiaModel) -> list[tuple[st
 
 
 def run(args: argparse.Namespace) -> int:
-    from pneuma.robot.cli.experiment_cmd import _Bar
     from pneuma.robot.control.arm import YawInertiaModel
     from pneuma.robot.control.calibration import identify_forceps_friction, save_friction
     from pneuma.robot.control.forceps import ForcepsFriction
@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     if not out.parent.exists():
         raise ParameterError(f"--out {out}: no folder {out.parent}")
     plant = make_plant(seed=args.seed)
-    bar = _Bar(args.name)
+    bar = ProgressBar(args.name)
     if args.name == "forceps-friction":
         bar(0.0)
         # the procedure drives its own sweeps; the bar marks its start and end

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from pneuma.robot.cli.common import CONSOLE_PORT, open_connected, start_sim_stack, stop_on_signals
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("name", nargs="?", help="a shipped session (see --list) or a session file (.toml)")
@@ -13,7 +15,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--url", help="a running console (everyone watching it sees the session)")
     p.add_argument("--token", help="an operator token for --url")
     p.add_argument("--robot", default="arm1", help="the robot's id (default arm1)")
-    p.add_argument("--port", type=int, default=8000, help="HTTP port of its own console, without --url")
+    p.add_argument(
+        "--port",
+        type=int,
+        default=CONSOLE_PORT,
+        help=f"HTTP port of its own console, without --url (default {CONSOLE_PORT})",
+    )
     p.add_argument(
         "--zenoh",
         metavar="ENDPOINT",
@@ -34,11 +41,9 @@ class _Recording:
         self._session: object | None = None
 
     def start(self) -> str:
-        import zenoh
-        from pneuma.robot.node.config import client_config
         from pneuma.robot.recording.writer import Recorder
 
-        self._session = zenoh.open(client_config(self.endpoint))
+        self._session = open_connected(self.endpoint, None)
         self._rec = Recorder().start(self._session, self.robot_id, self.path)
         return f"recording to {self.path}"
 
@@ -65,6 +70,7 @@ def _stop_on_sigterm() -> None:
 def run(args: argparse.Namespace) -> int:
     from pneuma.robot.client import connect
     from pneuma.robot.errors import ParameterError
+    from pneuma.robot.node.config import DEFAULT_ENDPOINT
     from pneuma.server.demos.catalog import resolve, shipped
     from pneuma.server.demos.runner import Runner, SessionFailedError
     from pneuma.server.demos.steps import load_session
@@ -81,21 +87,15 @@ def run(args: argparse.Namespace) -> int:
         if not args.token:
             raise ParameterError("--url needs --token (an operator token: pneuma token --role operator)")
         url, token = args.url, args.token
-        endpoint = args.zenoh or "tcp/127.0.0.1:7447"
+        endpoint = args.zenoh or DEFAULT_ENDPOINT
     else:
-        from pneuma.robot.cli.up_cmd import start_stack
-        from pneuma.robot.node.config import DEFAULT_ENDPOINT
-        from pneuma.server.service import check_port_free
-
-        check_port_free("127.0.0.1", args.port)
         _stop_on_sigterm()
         endpoint = args.zenoh or DEFAULT_ENDPOINT
-        stack = start_stack(
+        stack = start_sim_stack(
             args.port, robot_id=args.robot, zenoh_listen=endpoint, instrument=session.instrument
         )
         url, token = stack.base, stack.operator_token
-        print(f"operator: {stack.operator_url}", flush=True)
-        print(f"monitor: {stack.monitor_url}", flush=True)
+        stack.print_urls()
     recording = _Recording(endpoint, args.robot, args.record or Path(f"{session.name}.mcap"))
     try:
         robot = connect(url, token, args.robot)
@@ -114,12 +114,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"session {session.name}: {len(results)} steps ok in {total:.1f} s", flush=True)
         if stack is not None and args.keep:
             print("the robot and console keep running; Ctrl-C stops them", file=sys.stderr, flush=True)
-            import signal
-            import threading
-
-            stop = threading.Event()
-            signal.signal(signal.SIGINT, lambda *_: stop.set())
-            signal.signal(signal.SIGTERM, lambda *_: stop.set())
+            stop = stop_on_signals()
             while not stop.wait(0.2):
                 stack.check()
         return 0

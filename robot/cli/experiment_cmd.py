@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
+from pneuma.robot.cli.common import ProgressBar
 from pneuma.robot.errors import ParameterError
 
 
@@ -39,22 +39,6 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-class _Bar:
-    def __init__(self, name: str) -> None:
-        self.name = name
-        self.last = -1
-        self.tty = sys.stderr.isatty()
-
-    def __call__(self, fraction: float) -> None:
-        pct = int(fraction * 100)
-        if pct == self.last or (not self.tty and pct % 10 and pct != 100):
-            return
-        self.last = pct
-        bar = "#" * (pct // 4) + "." * (25 - pct // 4)
-        end = "\r" if self.tty and pct < 100 else "\n"
-        print(f"{self.name} [{bar}] {pct:3d}%", end=end, file=sys.stderr, flush=True)
-
-
 def run(args: argparse.Namespace) -> int:
     from pneuma.robot.experiments.registry import EXPERIMENTS
     from pneuma.robot.experiments.spec import parse_sets
@@ -73,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     params = exp.resolve(parse_sets(args.set))
     if args.report is not None and not args.report.is_dir():
         raise ParameterError(f"--report {args.report}: no such directory")
-    outcome = exp.run(params, _Bar(exp.name))
+    outcome = exp.run(params, ProgressBar(exp.name))
     print(f"\n{exp.name} ({exp.seed_ref}): {exp.summary}")
     print("params: " + ", ".join(f"{k}={v:g}" for k, v in params.items()))
     print(f"\n{'metric':<26} {'Pneuma':>14} {'paper':>14}")

@@ -8,7 +8,7 @@ import math
 import sys
 
 import numpy as np
-from pneuma.robot.cli._args import finite_float
+from pneuma.robot.cli.common import finite_float
 from pneuma.robot.model import pivot
 
 

@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
 
+from pneuma.robot.cli.common import (
+    ENDPOINT_TEXT,
+    add_connect_option,
+    add_zenoh_config_option,
+    check_id,
+    check_zenoh_config,
+    open_connected,
+    stop_on_signals,
+)
 from pneuma.robot.errors import ParameterError
 
 
@@ -16,13 +23,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="FILE.mcap", type=Path, required=True, help="the MCAP file to write")
     p.add_argument("--duration", metavar="S", type=float, help="stop after S seconds (default: at Ctrl-C)")
     p.add_argument("--id", default="arm1", help="robot id (default arm1)")
-    p.add_argument(
-        "--connect",
-        metavar="ENDPOINT",
-        default=None,
-        help="the robot (or a router) to connect to (default tcp/127.0.0.1:7447)",
-    )
-    p.add_argument("--zenoh-config", type=Path, help="a Zenoh config file (routers, other machines, TLS)")
+    add_connect_option(p, f"the robot (or a router) to connect to (default {ENDPOINT_TEXT})")
+    add_zenoh_config_option(p)
     p.add_argument(
         "--compression",
         choices=["auto", "zstd", "lz4", "none"],
@@ -33,35 +35,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import zenoh
-    from pneuma.robot.node.config import DEFAULT_ENDPOINT, client_config
-    from pneuma.robot.protocol import check_robot_id
-    from pneuma.robot.recording.writer import Recorder, RecordingError, timestamping
+    from pneuma.robot.node.config import DEFAULT_ENDPOINT
+    from pneuma.robot.recording.writer import Recorder, RecordingError
 
-    try:
-        check_robot_id(args.id)
-    except ValueError as exc:
-        raise ParameterError(str(exc)) from None
+    check_id(args.id)
     if args.duration is not None and not 0.0 < args.duration <= 7 * 86400.0:
         raise ParameterError(f"--duration {args.duration:g}: give seconds, more than 0")
     if args.out.exists() and not args.overwrite:
         raise ParameterError(f"--out {args.out} exists: choose another file, or --overwrite")
     if not args.out.parent.is_dir():
         raise ParameterError(f"--out {args.out}: no such directory {args.out.parent}")
-    if args.zenoh_config is not None and not args.zenoh_config.is_file():
-        raise ParameterError(f"--zenoh-config {args.zenoh_config}: no such file")
+    check_zenoh_config(args.zenoh_config)
     endpoint = args.connect or DEFAULT_ENDPOINT
     try:
         recorder = Recorder(compression=args.compression)
     except RecordingError as exc:
         raise ParameterError(str(exc)) from None
-    try:
-        session = zenoh.open(timestamping(client_config(endpoint, args.zenoh_config)))
-    except zenoh.ZError as exc:
-        raise ParameterError(f"cannot open a Zenoh session to {endpoint}: {exc}") from None
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    session = open_connected(endpoint, args.zenoh_config, timestamped=True)
+    stop = stop_on_signals()
     try:
         try:
             recorder.start(session, args.id, args.out, require_info=True)

@@ -8,8 +8,13 @@ import signal
 import sys
 import threading
 from pathlib import Path
-from typing import Any
 
+from pneuma.robot.cli.common import (
+    add_calibration_option,
+    add_listen_option,
+    add_zenoh_config_option,
+    load_calibrations,
+)
 from pneuma.robot.errors import ParameterError
 
 
@@ -29,10 +34,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="the commander credential commands must be signed with (default: "
         "PNEUMA_HOME/robots/<id>/commander.key, issued the first time; mode 0600)",
     )
-    p.add_argument("--zenoh-config", type=Path, help="a Zenoh config file (routers, other machines, TLS)")
-    p.add_argument(
-        "--listen", metavar="ENDPOINT", help="listen endpoint (default tcp/127.0.0.1:7447, loopback only)"
-    )
+    add_zenoh_config_option(p)
+    add_listen_option(p)
     p.add_argument(
         "--instrument",
         choices=["wrist-forceps", "grasper"],
@@ -54,41 +57,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="sensor-stale fault threshold (default 20 ms). Raise it only for device IO on a "
         "host without real-time scheduling, whose loops can stall for tens of ms",
-    )
-
-
-def load_calibrations(paths: list[Path]) -> dict[str, Any]:
-    """Each ``--calibration`` file by its kind; a bad file, or two of one kind, is refused."""
-    from pneuma.robot.control.calibration import calibration_kind, load_calibration
-
-    out: dict[str, Any] = {}
-    first: dict[str, Path] = {}
-    for path in paths:
-        try:
-            cal = load_calibration(path)
-        except ValueError as exc:
-            raise ParameterError(f"--calibration {exc}") from None
-        kind = calibration_kind(cal)
-        if kind in first:
-            raise ParameterError(
-                f"--calibration {path}: a second {kind.replace('_', ' ')} calibration "
-                f"(the first: {first[kind]}); give one"
-            )
-        first[kind] = path
-        out[str(path)] = cal
-    return out
-
-
-def add_calibration_option(p: argparse.ArgumentParser) -> None:
-    """``--calibration FILE`` (repeatable), as ``pneuma robot`` and ``pneuma up`` take it."""
-    p.add_argument(
-        "--calibration",
-        action="append",
-        default=[],
-        type=Path,
-        metavar="FILE",
-        help="a calibration from `pneuma calibrate` (forceps friction, yaw inertia) the robot's "
-        "controllers load in place of the seeds' tables (repeatable, one per kind)",
     )
 
 

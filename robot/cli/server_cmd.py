@@ -3,33 +3,33 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-DEFAULT_PORT = 8000
+from pneuma.robot.cli.common import (
+    CONSOLE_PORT,
+    ENDPOINT_TEXT,
+    add_connect_option,
+    add_zenoh_config_option,
+    check_port,
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--zenoh-config", type=Path, help="a Zenoh config file (routers, other machines, TLS)")
-    p.add_argument(
-        "--connect",
-        action="append",
-        metavar="ENDPOINT",
-        help="a robot or router to connect to (repeatable; default tcp/127.0.0.1:7447)",
+    add_zenoh_config_option(p)
+    add_connect_option(
+        p, f"a robot or router to connect to (repeatable; default {ENDPOINT_TEXT})", repeatable=True
     )
     p.add_argument(
         "--host",
         default="127.0.0.1",
         help="address to serve on (default 127.0.0.1; 0.0.0.0 to let other machines watch, behind TLS)",
     )
-    p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"HTTP port (default {DEFAULT_PORT})")
+    p.add_argument("--port", type=int, default=CONSOLE_PORT, help=f"HTTP port (default {CONSOLE_PORT})")
 
 
 def run(args: argparse.Namespace) -> int:
-    from pneuma.robot.errors import ParameterError
     from pneuma.server import service
 
-    if not 1 <= args.port <= 65535:
-        raise ParameterError(f"--port {args.port} outside [1, 65535]")
+    check_port(args.port)
     service.check_port_free(args.host, args.port)
     svc = service.build(args.connect, args.zenoh_config)
     service.serve(svc, args.host, args.port)

@@ -1,0 +1,380 @@
+"""What the subcommands share, in one place: the options several of them take (robot id, Zenoh
+endpoints, calibrations, ports) and their checks, the progress bar, the stop on Ctrl-C, and the child
+processes ``pneuma up``, ``pneuma demo`` and ``pneuma replay --console`` start and wait for.
+
+No subcommand imports another's module; they import this one. At module level it imports only the
+standard library and ``pneuma.robot.errors``: ``pneuma model`` builds every subcommand's parser, so
+product code (``pneuma.server``, ``pneuma.sim``, Zenoh) is imported inside the functions that use it."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pneuma.robot.errors import ParameterError
+
+ENDPOINT_TEXT = "tcp/127.0.0.1:7447"
+"""The robot's default Zenoh endpoint as the help texts name it (``pneuma.robot.node.config``'s
+DEFAULT_ENDPOINT, which imports Zenoh, is the one the sessions use)."""
+CONSOLE_PORT = 8000
+"""The console's HTTP port unless told: ``pneuma server``, ``up``, ``demo``, ``replay --console``."""
+READY_TIMEOUT_S = 30.0
+"""How long a started robot and console have to be ready. Generous: the first start compiles the
+plant (numba caches it for the next)."""
+CONSOLE_SERVO_TIMEOUT_MS = 500.0
+"""The robot's pivot-stream watchdog under a console: the stream crosses the console process, which
+shares a host with the robot and the browsers; 50 ms (the robot's default, for a client beside it)
+and even 200 ms trip on this 2-core host's stalls under load. The stream carries a target (itself
+inside the limits, approached at the pivot rate limit), not a velocity, so a longer watchdog only
+lets the arm finish its approach to the last target before it holds."""
+
+
+# ------------------------------------------------------------------------------------- options
+def finite_float(text: str) -> float:
+    """An argparse type: a float that is neither NaN nor infinite; a usage error otherwise."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def add_zenoh_config_option(p: argparse.ArgumentParser, help: str | None = None) -> None:
+    """``--zenoh-config FILE``: a Zenoh config file in place of the built-in session settings."""
+    p.add_argument(
+        "--zenoh-config", type=Path, help=help or "a Zenoh config file (routers, other machines, TLS)"
+    )
+
+
+def add_listen_option(p: argparse.ArgumentParser, default_note: str = "loopback only") -> None:
+    """``--listen ENDPOINT``: where a process that serves a robot's keys listens."""
+    p.add_argument(
+        "--listen", metavar="ENDPOINT", help=f"listen endpoint (default {ENDPOINT_TEXT}, {default_note})"
+    )
+
+
+def add_connect_option(
+    p: argparse.ArgumentParser, help: str, *, repeatable: bool = False, default: str | None = None
+) -> None:
+    """``--connect ENDPOINT``: the robot (or a router) a process connects to; ``repeatable`` appends."""
+    if repeatable:
+        p.add_argument("--connect", action="append", metavar="ENDPOINT", help=help)
+    else:
+        p.add_argument("--connect", metavar="ENDPOINT", default=default, help=help)
+
+
+def add_calibration_option(p: argparse.ArgumentParser) -> None:
+    """``--calibration FILE`` (repeatable), as ``pneuma robot`` and ``pneuma up`` take it."""
+    p.add_argument(
+        "--calibration",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="FILE",
+        help="a calibration from `pneuma calibrate` (forceps friction, yaw inertia) the robot's "
+        "controllers load in place of the seeds' tables (repeatable, one per kind)",
+    )
+
+
+# -------------------------------------------------------------------------------------- checks
+def check_id(robot_id: str) -> str:
+    """A robot id as the keys need it (letters, digits, '_', '-'); a ParameterError saying so if not."""
+    from pneuma.robot.protocol import check_robot_id
+
+    try:
+        return check_robot_id(robot_id)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+
+
+def check_port(port: int, flag: str = "--port") -> int:
+    if not 1 <= port <= 65535:
+        raise ParameterError(f"{flag} {port} outside [1, 65535]")
+    return port
+
+
+def check_zenoh_config(path: Path | None) -> None:
+    if path is not None and not path.is_file():
+        raise ParameterError(f"--zenoh-config {path}: no such file")
+
+
+def endpoint_host_port(endpoint: str) -> tuple[str, int] | None:
+    """``tcp/HOST:PORT`` (or udp) as (HOST, PORT); None for anything else."""
+    try:
+        proto, rest = endpoint.split("/", 1)
+        host, port = rest.rsplit(":", 1)
+        return (host, int(port)) if proto in ("tcp", "udp") else None
+    except ValueError:
+        return None
+
+
+def load_calibrations(paths: list[Path]) -> dict[str, Any]:
+    """Each ``--calibration`` file by its kind; a bad file, or two of one kind, is refused."""
+    from pneuma.robot.control.calibration import calibration_kind, load_calibration
+
+    out: dict[str, Any] = {}
+    first: dict[str, Path] = {}
+    for path in paths:
+        try:
+            cal = load_calibration(path)
+        except ValueError as exc:
+            raise ParameterError(f"--calibration {exc}") from None
+        kind = calibration_kind(cal)
+        if kind in first:
+            raise ParameterError(
+                f"--calibration {path}: a second {kind.replace('_', ' ')} calibration "
+                f"(the first: {first[kind]}); give one"
+            )
+        first[kind] = path
+        out[str(path)] = cal
+    return out
+
+
+# ------------------------------------------------------------------------------ Zenoh sessions
+def listen_where(listen: str | None, zenoh_config: Path | None) -> str:
+    """Where a listening session is, as a ready line says it."""
+    return listen or (ENDPOINT_TEXT if zenoh_config is None else str(zenoh_config))
+
+
+def open_listening(zenoh_config: Path | None, listen: str | None) -> Any:
+    """A Zenoh session listening on ``listen`` (or as the config file says), as the robot's."""
+    import zenoh
+    from pneuma.robot.node.config import robot_config
+
+    check_zenoh_config(zenoh_config)
+    try:
+        return zenoh.open(robot_config(zenoh_config, listen))
+    except zenoh.ZError as exc:
+        raise ParameterError(
+            f"cannot open the Zenoh session listening on {listen_where(listen, zenoh_config)}: {exc}"
+        ) from None
+
+
+def open_connected(connect: str | None, zenoh_config: Path | None, timestamped: bool = False) -> Any:
+    """A Zenoh session connected to ``connect`` (default the robot's endpoint), or as the config file
+    says; ``timestamped`` turns Zenoh's timestamps on (a recorder's)."""
+    import zenoh
+    from pneuma.robot.node.config import DEFAULT_ENDPOINT, client_config
+
+    check_zenoh_config(zenoh_config)
+    endpoint = connect or DEFAULT_ENDPOINT
+    config = client_config(endpoint, zenoh_config)
+    if timestamped:
+        from pneuma.robot.recording.writer import timestamping
+
+        config = timestamping(config)
+    try:
+        return zenoh.open(config)
+    except zenoh.ZError as exc:
+        raise ParameterError(f"cannot open a Zenoh session to {endpoint}: {exc}") from None
+
+
+# ----------------------------------------------------------------------------- running, stopping
+def stop_on_signals() -> threading.Event:
+    """An event Ctrl-C (SIGINT) and SIGTERM set: a long-running subcommand waits on it, then cleans up."""
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop
+
+
+class ProgressBar:
+    """A progress bar on stderr, ``bar(fraction)``: redrawn in place on a terminal, every 10 % in a log."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.last = -1
+        self.tty = sys.stderr.isatty()
+
+    def __call__(self, fraction: float) -> None:
+        pct = int(fraction * 100)
+        if pct == self.last or (not self.tty and pct % 10 and pct != 100):
+            return
+        self.last = pct
+        bar = "#" * (pct // 4) + "." * (25 - pct // 4)
+        end = "\r" if self.tty and pct < 100 else "\n"
+        print(f"{self.name} [{bar}] {pct:3d}%", end=end, file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------------------- child processes
+PNEUMA = [sys.executable, "-m", "pneuma.robot.cli.main"]
+"""The ``pneuma`` command, with the interpreter running this one."""
+
+
+class Child:
+    """A ``pneuma`` child process whose output is echoed to stderr with a prefix and kept for error
+    reports; it is ready once it prints ``: ready``."""
+
+    def __init__(self, name: str, argv: list[str]) -> None:
+        self.name = name
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        self.proc = subprocess.Popen(
+            argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, start_new_session=True
+        )
+        self.lines: deque[str] = deque(maxlen=40)
+        self.ready = threading.Event()
+        self._thread = threading.Thread(target=self._pump, daemon=True)
+        self._thread.start()
+
+    def _pump(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            line = line.rstrip("\n")
+            self.lines.append(line)
+            if ": ready" in line:
+                self.ready.set()
+            print(f"[{self.name}] {line}", file=sys.stderr, flush=True)
+
+    def wait_ready(self, deadline: float) -> None:
+        while not self.ready.wait(0.05):
+            if self.proc.poll() is not None:
+                tail = "\n  ".join(list(self.lines)[-8:])
+                raise ParameterError(f"the {self.name} process exited ({self.proc.returncode}):\n  {tail}")
+            if time.monotonic() > deadline:
+                raise ParameterError(f"the {self.name} process was not ready within {READY_TIMEOUT_S:g} s")
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+@dataclass
+class Stack:
+    """A running console (and the robot started with it, if any), from :func:`start_console`."""
+
+    children: list[Child]
+    base: str
+    robot_id: str
+    operator_token: str
+    monitor_token: str
+    zenoh_endpoint: str
+
+    @property
+    def operator_url(self) -> str:
+        return f"{self.base}/robots/{self.robot_id}/operator?token={self.operator_token}"
+
+    @property
+    def monitor_url(self) -> str:
+        return f"{self.base}/robots/{self.robot_id}/monitor?token={self.monitor_token}"
+
+    def print_urls(self) -> None:
+        """The operator and monitor URLs on stdout, one a line, as scripts read them."""
+        print(f"operator: {self.operator_url}", flush=True)
+        print(f"monitor: {self.monitor_url}", flush=True)
+
+    def check(self) -> None:
+        for c in self.children:
+            if c.proc.poll() is not None:
+                raise ParameterError(f"the {c.name} process exited ({c.proc.returncode}); stopping")
+
+    def stop(self) -> None:
+        for c in reversed(self.children):  # the console first, so the robot sees its commander go
+            c.stop()
+
+
+def _wait_console(base: str, token: str, robot_id: str, deadline: float, children: list[Child]) -> None:
+    """Until the console lists ``robot_id`` online and serves its monitor page."""
+    import json
+    import urllib.error
+    import urllib.request
+
+    auth = {"Authorization": f"Bearer {token}"}
+    req = urllib.request.Request(f"{base}/api/robots", headers=auth)
+    while time.monotonic() < deadline:
+        for c in children:
+            if c.proc.poll() is not None:
+                raise ParameterError(f"the {c.name} process exited ({c.proc.returncode})")
+        try:
+            with urllib.request.urlopen(req, timeout=2) as r:
+                robots = {x["id"]: x for x in json.loads(r.read())}
+            if robots.get(robot_id, {}).get("online"):
+                page = urllib.request.Request(f"{base}/robots/{robot_id}/monitor", headers=auth)
+                with urllib.request.urlopen(page, timeout=5) as r2:
+                    if r2.status == 200:
+                        return
+        except (urllib.error.URLError, OSError, ValueError):
+            pass
+        time.sleep(0.1)
+    raise ParameterError(f"the console did not bridge robot {robot_id} within {READY_TIMEOUT_S:g} s")
+
+
+def start_console(
+    endpoint: str, port: int, robot_id: str, host: str = "127.0.0.1", robot: list[str] | None = None
+) -> Stack:
+    """Start ``pneuma server`` connected to ``endpoint`` (after ``pneuma ROBOT...`` if ``robot`` is
+    given) and wait until the console shows ``robot_id``; fresh ``up-operator`` and ``up-monitor``
+    tokens. A busy port is an error naming it; what was started is stopped if anything fails."""
+    from pneuma.server.access.tokens import TokenStore
+    from pneuma.server.home import tokens_path
+    from pneuma.server.service import check_port_free
+
+    check_port(port)
+    check_port_free(host, port)
+    store = TokenStore(tokens_path())
+    operator = store.create("operator", "up-operator")
+    monitor = store.create("monitor", "up-monitor")
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    children: list[Child] = []
+    try:
+        if robot is not None:
+            children.append(Child("robot", [*PNEUMA, *robot]))
+        server_argv = [*PNEUMA, "server", "--connect", endpoint, "--host", host, "--port", str(port)]
+        children.append(Child("server", server_argv))
+        for c in children:
+            c.wait_ready(deadline)
+        shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
+        base = f"http://{shown}:{port}"
+        _wait_console(base, operator, robot_id, deadline, children)
+        return Stack(children, base, robot_id, operator, monitor, endpoint)
+    except BaseException:
+        for c in reversed(children):
+            c.stop()
+        raise
+
+
+def start_sim_stack(
+    port: int,
+    host: str = "127.0.0.1",
+    robot_id: str = "arm1",
+    zenoh_listen: str = ENDPOINT_TEXT,
+    instrument: str = "wrist-forceps",
+    robot_args: list[str] | None = None,
+) -> Stack:
+    """A simulated ``pneuma robot`` listening on ``zenoh_listen`` (servo watchdog
+    :data:`CONSOLE_SERVO_TIMEOUT_MS`, then ``robot_args``) and a console on it, ready."""
+    from pneuma.server.service import check_port_free
+
+    check_id(robot_id)
+    check_port(port)
+    check_port_free(host, port)  # a busy HTTP port is named before a busy Zenoh one
+    zp = endpoint_host_port(zenoh_listen)
+    if zp is None:
+        raise ParameterError(f"--zenoh-listen {zenoh_listen!r}: expected tcp/HOST:PORT")
+    try:
+        check_port_free(*zp)
+    except ParameterError:
+        raise ParameterError(
+            f"Zenoh port {zp[1]} on {zp[0]} is not free; choose another with --zenoh-listen tcp/HOST:PORT"
+        ) from None
+    robot = [
+        "robot", "--id", robot_id, "--listen", zenoh_listen, "--instrument", instrument,
+        "--servo-timeout-ms", f"{CONSOLE_SERVO_TIMEOUT_MS:g}", *(robot_args or []),
+    ]  # fmt: skip
+    return start_console(zenoh_listen, port, robot_id, host, robot=robot)
