@@ -31,12 +31,19 @@ CONSOLE_PORT = 8000
 READY_TIMEOUT_S = 30.0
 """How long a started robot and console have to be ready. Generous: the first start compiles the
 plant (numba caches it for the next)."""
-CONSOLE_SERVO_TIMEOUT_MS = 500.0
-"""The robot's pivot-stream watchdog under a console: the stream crosses the console process, which
-shares a host with the robot and the browsers; 50 ms (the robot's default, for a client beside it)
-and even 200 ms trip on this 2-core host's stalls under load. The stream carries a target (itself
-inside the limits, approached at the pivot rate limit), not a velocity, so a longer watchdog only
-lets the arm finish its approach to the last target before it holds."""
+CONSOLE_SERVO_TIMEOUT_MS = 100.0
+"""The pivot-stream watchdog of the robot started with a console (``pneuma up``, ``pneuma demo``): at
+most 100 ms, as issue 12 asks; above the robot's own 50 ms (for a client beside it) because the
+stream crosses the console process, which shares the host with the robot and the browsers. It was
+500 ms while the robot's watchdogs counted loop ticks, whose length in wall time followed the loop's
+lag: a loop catching up after a stall ran up to 50 ticks back to back with no chance for a setpoint
+to arrive, a starved one stretched 500 ms to 2.9 s, and no smaller value held on this 2-core host.
+The watchdogs are moving to the monotonic clock (issue 12's supervisor): this is wall time. Not yet
+measured: the issue's ten minutes of console streaming with eight monitor pages open. Seen: at a
+load average of 9 on this host the stream's setpoints arrived up to 267 ms apart, which trips it
+(tests on this shared host raise it, as ``pneuma demo --servo-timeout-ms`` allows). The stream
+carries a target (inside the limits, approached at the pivot rate limit), not a velocity: a trip
+holds the arm where it is."""
 
 
 # ------------------------------------------------------------------------------------- options
@@ -356,9 +363,10 @@ def start_sim_stack(
     zenoh_listen: str = ENDPOINT_TEXT,
     instrument: str = "wrist-forceps",
     robot_args: list[str] | None = None,
+    servo_timeout_ms: float = CONSOLE_SERVO_TIMEOUT_MS,
 ) -> Stack:
-    """A simulated ``pneuma robot`` listening on ``zenoh_listen`` (servo watchdog
-    :data:`CONSOLE_SERVO_TIMEOUT_MS`, then ``robot_args``) and a console on it, ready."""
+    """A simulated ``pneuma robot`` listening on ``zenoh_listen`` (with ``robot_args``) and a console
+    on it, ready. Its servo watchdog is :data:`CONSOLE_SERVO_TIMEOUT_MS` unless told."""
     from pneuma.server.service import check_port_free
 
     check_id(robot_id)
@@ -375,6 +383,6 @@ def start_sim_stack(
         ) from None
     robot = [
         "robot", "--id", robot_id, "--listen", zenoh_listen, "--instrument", instrument,
-        "--servo-timeout-ms", f"{CONSOLE_SERVO_TIMEOUT_MS:g}", *(robot_args or []),
+        "--servo-timeout-ms", f"{servo_timeout_ms:g}", *(robot_args or []),
     ]  # fmt: skip
     return start_console(zenoh_listen, port, robot_id, host, robot=robot)

@@ -6,7 +6,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from pneuma.robot.cli.common import CONSOLE_PORT, open_connected, start_sim_stack, stop_on_signals
+from pneuma.robot.cli.common import (
+    CONSOLE_PORT,
+    CONSOLE_SERVO_TIMEOUT_MS,
+    open_connected,
+    start_sim_stack,
+    stop_on_signals,
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -25,6 +31,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--zenoh",
         metavar="ENDPOINT",
         help="the robot's Zenoh endpoint, for record steps and --record (default: its own robot's)",
+    )
+    p.add_argument(
+        "--servo-timeout-ms",
+        type=float,
+        default=CONSOLE_SERVO_TIMEOUT_MS,
+        help="without --url: its own robot's pivot-stream watchdog (default "
+        f"{CONSOLE_SERVO_TIMEOUT_MS:g} ms, as pneuma up's). Raise it only on a host without real-time "
+        "scheduling",
     )
     p.add_argument("--record", type=Path, metavar="FILE.mcap", help="record the whole session")
     p.add_argument(
@@ -92,7 +106,11 @@ def run(args: argparse.Namespace) -> int:
         _stop_on_sigterm()
         endpoint = args.zenoh or DEFAULT_ENDPOINT
         stack = start_sim_stack(
-            args.port, robot_id=args.robot, zenoh_listen=endpoint, instrument=session.instrument
+            args.port,
+            robot_id=args.robot,
+            zenoh_listen=endpoint,
+            instrument=session.instrument,
+            servo_timeout_ms=args.servo_timeout_ms,
         )
         url, token = stack.base, stack.operator_token
         stack.print_urls()

@@ -77,8 +77,12 @@ def demo(home: Path, *args: str, timeout: float = SESSION_TIMEOUT_S) -> Run:
 
 
 def own_stack_args() -> tuple[list[str], int, int]:
+    """Free ports for a session's own robot and console, and the robot's servo watchdog raised to
+    250 ms as every test robot on this shared host runs (conftest's stack): the product's 100 ms
+    trips here under load, the pivot stream's arrivals seen 267 ms apart at a load average of 9."""
     port, zport = free_port(), free_port()
-    return ["--port", str(port), "--zenoh", f"tcp/127.0.0.1:{zport}"], port, zport
+    args = ["--port", str(port), "--zenoh", f"tcp/127.0.0.1:{zport}", "--servo-timeout-ms", "250"]
+    return args, port, zport
 
 
 def listening(port: int) -> bool:

@@ -222,6 +222,16 @@ def test_up_urls_serve_their_pages(up: Up) -> None:
     assert status == 200 and '"online":true' in body, body[:300]
 
 
+def test_up_runs_its_robot_with_a_servo_watchdog_of_at_most_100_ms(up: Up) -> None:
+    """A console's pivot stream that stops holds the arm within 100 ms (issue 12), as the robot's
+    info says it runs."""
+    status, body = get(
+        f"http://127.0.0.1:{up.port}/api/robots/arm1/info", token=token_of(up.urls["operator"])
+    )
+    assert status == 200, body[:300]
+    assert 0.0 < json.loads(body)["servo_timeout_s"] <= 0.100, body[:300]
+
+
 @pytest.mark.parametrize("which", ["http", "zenoh"])
 def test_up_refuses_a_busy_port(which: str, tmp_path: Path) -> None:
     with socket.socket() as busy:
