@@ -95,6 +95,19 @@ def add_calibration_option(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_tls_options(p: argparse.ArgumentParser) -> None:
+    """``--tls``, ``--cert FILE``, ``--key FILE``: the console over HTTPS and WSS (``pneuma server``,
+    ``pneuma up``; read by ``pneuma.server.tls.from_args``)."""
+    p.add_argument(
+        "--tls",
+        action="store_true",
+        help="serve HTTPS and WSS: with --cert/--key, or a self-signed certificate made under "
+        "PNEUMA_HOME/tls (browsers warn until told to trust it)",
+    )
+    p.add_argument("--cert", type=Path, metavar="FILE", help="the certificate (PEM) --tls serves")
+    p.add_argument("--key", type=Path, metavar="FILE", help="the certificate's private key (PEM)")
+
+
 # -------------------------------------------------------------------------------------- checks
 def check_id(robot_id: str) -> str:
     """A robot id as the keys need it (letters, digits, '_', '-'); a ParameterError saying so if not."""
@@ -296,11 +309,20 @@ class Stack:
             c.stop()
 
 
-def _wait_console(base: str, token: str, robot_id: str, deadline: float, children: list[Child]) -> None:
-    """Until the console lists ``robot_id`` online and serves its monitor page."""
+def _wait_console(
+    base: str, token: str, robot_id: str, deadline: float, children: list[Child], tls: Any = None
+) -> None:
+    """Until the console lists ``robot_id`` online and serves its monitor page (over HTTPS with
+    ``tls``, the console's :class:`~pneuma.server.tls.TlsFiles`)."""
     import json
     import urllib.error
     import urllib.request
+
+    ctx = None
+    if tls is not None:
+        from pneuma.server.tls import client_context
+
+        ctx = client_context(tls)
 
     auth = {"Authorization": f"Bearer {token}"}
     req = urllib.request.Request(f"{base}/api/robots", headers=auth)
@@ -309,11 +331,11 @@ def _wait_console(base: str, token: str, robot_id: str, deadline: float, childre
             if c.proc.poll() is not None:
                 raise ParameterError(f"the {c.name} process exited ({c.proc.returncode})")
         try:
-            with urllib.request.urlopen(req, timeout=2) as r:
+            with urllib.request.urlopen(req, timeout=2, context=ctx) as r:
                 robots = {x["id"]: x for x in json.loads(r.read())}
             if robots.get(robot_id, {}).get("online"):
                 page = urllib.request.Request(f"{base}/robots/{robot_id}/monitor", headers=auth)
-                with urllib.request.urlopen(page, timeout=5) as r2:
+                with urllib.request.urlopen(page, timeout=5, context=ctx) as r2:
                     if r2.status == 200:
                         return
         except (urllib.error.URLError, OSError, ValueError):
@@ -323,7 +345,12 @@ def _wait_console(base: str, token: str, robot_id: str, deadline: float, childre
 
 
 def start_console(
-    endpoint: str, port: int, robot_id: str, host: str = "127.0.0.1", robot: list[str] | None = None
+    endpoint: str,
+    port: int,
+    robot_id: str,
+    host: str = "127.0.0.1",
+    robot: list[str] | None = None,
+    tls: Any = None,
 ) -> Stack:
     """Start ``pneuma server`` connected to ``endpoint`` (after ``pneuma ROBOT...`` if ``robot`` is
     given) and wait until the console shows ``robot_id``; fresh ``up-operator`` and ``up-monitor``
@@ -343,12 +370,14 @@ def start_console(
         if robot is not None:
             children.append(Child("robot", [*PNEUMA, *robot]))
         server_argv = [*PNEUMA, "server", "--connect", endpoint, "--host", host, "--port", str(port)]
+        if tls is not None:  # HTTPS (pneuma.server.tls.TlsFiles)
+            server_argv += ["--tls", "--cert", str(tls.cert), "--key", str(tls.key)]
         children.append(Child("server", server_argv))
         for c in children:
             c.wait_ready(deadline)
         shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
-        base = f"http://{shown}:{port}"
-        _wait_console(base, operator, robot_id, deadline, children)
+        base = f"{'http' if tls is None else 'https'}://{shown}:{port}"
+        _wait_console(base, operator, robot_id, deadline, children, tls)
         return Stack(children, base, robot_id, operator, monitor, endpoint)
     except BaseException:
         for c in reversed(children):
@@ -363,6 +392,7 @@ def start_sim_stack(
     zenoh_listen: str = ENDPOINT_TEXT,
     instrument: str = "wrist-forceps",
     robot_args: list[str] | None = None,
+    tls: Any = None,
     servo_timeout_ms: float = CONSOLE_SERVO_TIMEOUT_MS,
 ) -> Stack:
     """A simulated ``pneuma robot`` listening on ``zenoh_listen`` (with ``robot_args``) and a console
@@ -385,4 +415,4 @@ def start_sim_stack(
         "robot", "--id", robot_id, "--listen", zenoh_listen, "--instrument", instrument,
         "--servo-timeout-ms", f"{servo_timeout_ms:g}", *(robot_args or []),
     ]  # fmt: skip
-    return start_console(zenoh_listen, port, robot_id, host, robot=robot)
+    return start_console(zenoh_listen, port, robot_id, host, robot=robot, tls=tls)

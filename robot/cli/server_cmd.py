@@ -8,6 +8,7 @@ from pneuma.robot.cli.common import (
     CONSOLE_PORT,
     ENDPOINT_TEXT,
     add_connect_option,
+    add_tls_options,
     add_zenoh_config_option,
     check_port,
 )
@@ -24,13 +25,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="address to serve on (default 127.0.0.1; 0.0.0.0 to let other machines watch, behind TLS)",
     )
     p.add_argument("--port", type=int, default=CONSOLE_PORT, help=f"HTTP port (default {CONSOLE_PORT})")
+    add_tls_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
-    from pneuma.server import service
+    from pneuma.server import service, tls
 
     check_port(args.port)
     service.check_port_free(args.host, args.port)
+    files = tls.from_args(args, args.host)
     svc = service.build(args.connect, args.zenoh_config)
-    service.serve(svc, args.host, args.port)
+    service.serve(svc, args.host, args.port, tls=files)
     return 0

@@ -9,6 +9,7 @@ from pneuma.robot.cli.common import (
     CONSOLE_PORT,
     ENDPOINT_TEXT,
     add_calibration_option,
+    add_tls_options,
     load_calibrations,
     start_sim_stack,
     stop_on_signals,
@@ -27,13 +28,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--instrument", choices=["wrist-forceps", "grasper"], default="wrist-forceps")
     add_calibration_option(p)
+    add_tls_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
+    from pneuma.server import tls
+
     stop = stop_on_signals()
     load_calibrations(args.calibration)  # a bad file is refused before anything starts
+    files = tls.from_args(args, args.host)  # a bad --cert/--key too
     robot_args = [a for path in args.calibration for a in ("--calibration", str(path.resolve()))]
-    stack = start_sim_stack(args.port, args.host, args.id, args.zenoh_listen, args.instrument, robot_args)
+    stack = start_sim_stack(
+        args.port, args.host, args.id, args.zenoh_listen, args.instrument, robot_args, tls=files
+    )
     try:
         stack.print_urls()
         print(
