@@ -27,13 +27,13 @@ stands still.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from pneuma.robot.control.actuation import areas, forceps_cylinder_force, to_volts
-from pneuma.robot.control.filters import PI, Differentiator, LowPass
+from pneuma.robot.control import kernels as K  # noqa: N812  (the state layout, read as K.F_...)
+from pneuma.robot.control.actuation import CENTRE_V, V_MAX, V_MIN, areas, forceps_cylinder_force
+from pneuma.robot.control.filters import lowpass_alpha
 from pneuma.robot.model import forceps as fm
 from pneuma.robot.model.params import NOMINAL, RobotParams
 
@@ -134,7 +134,10 @@ class ForcepsEstimate:
 
 
 class ForcepsController:
-    """Joint-angle controller with the external force observer (seed 000 Fig. 5)."""
+    """Joint-angle controller with the external force observer (seed 000 Fig. 5).
+
+    The per-tick arithmetic of :meth:`step` runs compiled (:func:`pneuma.robot.control.kernels.
+    forceps_step`) on this object's state arrays; the equations are documented here, term by term."""
 
     def __init__(
         self,
@@ -148,59 +151,104 @@ class ForcepsController:
         g = params.gains.forceps
         self.dt_s = dt_s
         self.Jx = np.diag(fm.J_x(params.forceps))  # 1/r per joint, eq. (2)
-        self.Kpp = np.asarray(g.Kpp_nm_per_rad)
-        self.Kpd = np.asarray(g.Kpd_nm_s_per_rad)
-        self.force_pi = PI(g.Kap_v_per_n, g.Kai_v_per_n_s, dt_s, 3, PI_LIMIT_V)
-        self.velocity = Differentiator(g.velocity_filter_hz, dt_s, 3)
-        self.observer_velocity = Differentiator(g.observer_velocity_filter_hz, dt_s, 3)
-        self.observer_lp = LowPass(g.observer_filter_hz, dt_s, 3)
+        self.Kpp = np.asarray(g.Kpp_nm_per_rad, dtype=float)
+        self.Kpd = np.asarray(g.Kpd_nm_s_per_rad, dtype=float)
         self.friction_compensation = friction_compensation
         self.deadband = g.friction_deadband_rad_s
         self.error_band = g.friction_error_band_rad
         self.error_dead = g.friction_error_deadzone_rad
         self.switch_s = g.friction_switch_s
         self.force_rate_n_per_s_v = chamber_force_rate(params)
-        self._still_s = np.zeros(3)
-        self.coulomb_direction = np.zeros(3)
-        """The reference's sgn in eq. (4), as switched (over ``friction_switch_s``) at reversals."""
-        self.feedforward_v = np.zeros(3)
-        """The valve voltage that delivers this tick's change of the Coulomb compensation."""
-        self.breakaway = np.zeros(3)
-        """The push beyond the Coulomb level, in its units, while a joint is stuck (static friction)."""
-        self.break_velocity = Differentiator(BREAK_FILTER_HZ, dt_s, 3)
         fp = params.pneumatics
         # volts reach the chambers' force through the spool's lag and the tube's transport delay
         self._ff_delay = round(
             (fp.forceps.tube.delay_s + 1.0 / (2 * math.pi * fp.valve.spool_natural_hz)) / dt_s
         )
-        self._ff_line: deque[F64] = deque(np.zeros(3) for _ in range(self._ff_delay))
         self._excess = (
             np.clip(np.asarray(self.friction.static_ratio_1, dtype=float), 1.0, MAX_STATIC_RATIO) - 1.0
         )
         """The breakaway push's level over the Coulomb level, per joint (bounded, whatever a file says)."""
-        self._break_way = np.zeros(3)
-        self._way_s = np.zeros(3)
-        self._stuck_s = np.zeros(3)
-        self._spent = np.zeros(3, dtype=bool)
-        self.phi_ref_prev: F64 | None = None
-        self.estimate = ForcepsEstimate(np.zeros(3), fm.tip_force(np.zeros(2), np.zeros(2)), 0.0)
+        fr, f = self.friction, params.forceps
+        aa, ab = areas(fp.forceps.cylinder)
+        c = np.zeros((K.FC_ROWS, 3))
+        c[K.FC_JX] = self.Jx
+        c[K.FC_C] = fr.C_nm_s_per_rad
+        c[K.FC_D] = fr.D_nm
+        c[K.FC_R] = (f.r1_m, f.rgL_m, f.rgR_m)
+        c[K.FC_EXCESS] = self._excess
+        c[K.FC_KP] = np.broadcast_to(np.asarray(g.Kap_v_per_n, dtype=float), (3,))
+        c[K.FC_KI] = np.broadcast_to(np.asarray(g.Kai_v_per_n_s, dtype=float), (3,))
+        c[K.FC_CAPSTAN_MASK] = (0.0, 1.0, 1.0)  # the capstan of eq. (4) acts on the fingers
+        sc = np.zeros(K.FS_N)
+        sc[K.FS_DT] = dt_s
+        sc[K.FS_ALPHA_VEL] = lowpass_alpha(g.velocity_filter_hz, dt_s)
+        sc[K.FS_ALPHA_OBS_VEL] = lowpass_alpha(g.observer_velocity_filter_hz, dt_s)
+        sc[K.FS_ALPHA_BRK_VEL] = lowpass_alpha(BREAK_FILTER_HZ, dt_s)
+        sc[K.FS_ALPHA_OBS_LP] = lowpass_alpha(g.observer_filter_hz, dt_s)
+        sc[K.FS_DEADBAND] = self.deadband
+        sc[K.FS_ERROR_BAND] = self.error_band
+        sc[K.FS_ERROR_DEAD] = self.error_dead
+        sc[K.FS_SWITCH_S] = self.switch_s
+        sc[K.FS_FORCE_RATE] = self.force_rate_n_per_s_v
+        sc[K.FS_MU] = fr.mu_1
+        sc[K.FS_AA], sc[K.FS_AB] = aa, ab
+        sc[K.FS_PI_LIMIT] = PI_LIMIT_V
+        sc[K.FS_REST_S] = REST_S
+        sc[K.FS_STUCK_RAD_S] = STUCK_RAD_S
+        sc[K.FS_BREAK_BEHIND] = BREAK_BEHIND_RAD
+        sc[K.FS_BREAK_FOLLOW] = BREAK_FOLLOW_RAD_S
+        sc[K.FS_BREAK_MOVING_S] = BREAK_MOVING_S
+        sc[K.FS_BREAK_MAX_S] = BREAK_MAX_S
+        sc[K.FS_CENTRE_V], sc[K.FS_V_MIN], sc[K.FS_V_MAX] = CENTRE_V, V_MIN, V_MAX
+        self._c, self._s = c, sc
+        self._st = np.zeros((K.F_ROWS, 3))
+        self._flags = np.zeros(5, dtype=bool)
+        self._ff_line = np.zeros((self._ff_delay, 3))
+        """The fed-forward pushes on their way to the chambers (a ring buffer, ``_ff_head`` its oldest)."""
+        self._ff_head = 0
+        self._volts = np.zeros(3)
+        self._stepped = False
+        self._estimate: ForcepsEstimate | None = ForcepsEstimate(
+            np.zeros(3), fm.tip_force(np.zeros(2), np.zeros(2)), 0.0
+        )
 
     def reset(self) -> None:
-        self.force_pi.reset()
-        self.velocity.reset()
-        self.observer_velocity.reset()
-        self.observer_lp.reset()
-        self.phi_ref_prev = None
-        self._still_s[:] = 0.0
-        self.coulomb_direction = np.zeros(3)
-        self.feedforward_v = np.zeros(3)
-        self.breakaway = np.zeros(3)
-        self.break_velocity.reset()
-        self._ff_line = deque(np.zeros(3) for _ in range(self._ff_delay))
-        self._break_way = np.zeros(3)
-        self._way_s = np.zeros(3)
-        self._stuck_s = np.zeros(3)
-        self._spent = np.zeros(3, dtype=bool)
+        """Filters, integrators, the friction switch and breakaway state from zero (the estimate stays)."""
+        if self._stepped:  # the robot resets its idle controllers every tick: only once
+            self._st[: K.F_FEEDFORWARD_V + 1] = 0.0
+            self._flags[:] = False
+            self._ff_line[:] = 0.0
+            self._ff_head = 0
+            self._stepped = False
+
+    @property
+    def coulomb_direction(self) -> F64:
+        """The reference's sgn in eq. (4), as switched (over ``friction_switch_s``) at reversals."""
+        return self._st[K.F_COULOMB_DIR].copy()
+
+    @property
+    def feedforward_v(self) -> F64:
+        """The valve voltage that delivers this tick's change of the Coulomb compensation."""
+        return self._st[K.F_FEEDFORWARD_V].copy()
+
+    @property
+    def breakaway(self) -> F64:
+        """The push beyond the Coulomb level, in its units, while a joint is stuck (static friction)."""
+        return self._st[K.F_BREAKAWAY].copy()
+
+    @property
+    def estimate(self) -> ForcepsEstimate:
+        """Observer output of the last step: external torques about q (eq. (7)), the tip force
+        (eq. (8)) and the grasp force (eq. (9)), worked out when first read."""
+        if self._estimate is None:
+            tau_q_ext = self._st[K.F_TAU_Q_EXT].copy()
+            q = self._st[K.F_Q].copy()
+            self._estimate = ForcepsEstimate(
+                tau_q_ext_nm=tau_q_ext,
+                tip=fm.tip_force(q, tau_q_ext[:2], self.p.forceps),  # eq. (8)
+                grasp_force_n=fm.grasp_force(float(tau_q_ext[2]), self.p.forceps),  # eq. (9)
+            )
+        return self._estimate
 
     def measured_torque(self, p_gauge: F64) -> F64:
         """Driving torques tau_phi of the mechanical joints from the pressures, eq. (3)."""
@@ -210,94 +258,48 @@ class ForcepsController:
         return np.asarray(pot_m) * self.Jx  # eq. (2)
 
     def step(self, pot_m: F64, p_gauge: F64, q_ref: F64) -> F64:
-        """Valve voltages (3) for motion-angle references ``q_ref`` (q1, q2, q3), rad."""
-        phi = self.measured_phi(pot_m)
-        q = fm.q_from_phi(phi)
-        phi_dot = self.velocity(phi)
-        phi_dot_slow = self.observer_velocity(phi)
-        phi_ref = fm.phi_from_q(q_ref)
-        phi_ref_dot = np.zeros(3) if self.phi_ref_prev is None else (phi_ref - self.phi_ref_prev) / self.dt_s
-        self.phi_ref_prev = phi_ref
-        tau_ref = self.Kpp * (phi_ref - phi) + self.Kpd * (phi_ref_dot - phi_dot)
-        hold = np.zeros(3)
-        feedforward = np.zeros(3)
-        if self.friction_compensation:
-            # eq. (4) on the reference velocity; with the reference at rest, the direction the
-            # error asks for, so that a small step breaks the joint free (1 deg steps, seed 000 4.1)
-            moving = np.abs(phi_ref_dot) > self.deadband
-            self._still_s = np.where(moving, 0.0, self._still_s + self.dt_s)
-            # a step's plateau (not the reversal of a sinusoid), with the joint stuck: a push to
-            # break it free, withdrawn as soon as it moves so that it does not hunt
-            at_rest = self._still_s > REST_S
-            e = phi_ref - phi
-            error_dir = np.sign(e) * np.clip(
-                (np.abs(e) - self.error_dead) / (self.error_band - self.error_dead), 0, 1
-            )
-            error_dir *= np.clip(1.0 - np.abs(phi_dot_slow) / STUCK_RAD_S, 0.0, 1.0)  # withdrawn once moving
-            # sgn(phi_ref') of eq. (4), switched at a reversal at the rate the valve can deliver
-            ramp = 2.0 * self.dt_s / self.switch_s
-            target = np.where(moving, np.sign(phi_ref_dot), 0.0)
-            ref_dir = self.coulomb_direction + np.clip(target - self.coulomb_direction, -ramp, ramp)
-            q1 = float(q[0])
-            level = self.friction.coulomb(np.ones(3), q1)  # eq. (4)'s D e^(2 mu |q1|) per joint
-            # static friction (beyond eq. (4)): a joint the moving reference has left behind, and
-            # that does not follow, is stuck; it is pushed by the breakaway level, static_ratio x
-            # the Coulomb level, withdrawn as soon as it follows (seed 000 5 names static friction
-            # as what limits both tracking and the estimate)
-            follow = self.break_velocity(phi) * target
-            # the reference must have gone one way for BREAK_MOVING_S (not a tremor of the setpoint)
-            same_way = (target != 0.0) & (target == self._break_way)
-            self._way_s = np.where(same_way, self._way_s + self.dt_s, 0.0)
-            self._break_way = target
-            following = follow >= BREAK_FOLLOW_RAD_S
-            behind = (phi_ref - phi) * target > BREAK_BEHIND_RAD
-            stuck = (self._way_s >= BREAK_MOVING_S) & behind & ~following
-            # one spell of at most BREAK_MAX_S until the joint follows or the reference turns: a jaw
-            # held in contact is not pushed on and on
-            self._stuck_s = np.where(stuck, self._stuck_s + self.dt_s, 0.0)
-            spent = self._spent | (self._stuck_s > BREAK_MAX_S)
-            self._spent = np.where(following | ~same_way, False, spent)
-            stuck &= ~self._spent
-            brk_target = np.where(stuck, self._excess * target, 0.0)
-            brk = self.breakaway + np.clip(brk_target - self.breakaway, -ramp, ramp)
-            # both changes' force, made by the chambers' inverse: volts = force rate / rate per volt
-            change_nm = level * (ref_dir + brk - self.coulomb_direction - self.breakaway)
-            change_n = fm.cylinder_force_from_tau_phi(change_nm, self.p.forceps)  # eq. (3) inverted
-            feedforward = change_n / (self.dt_s * self.force_rate_n_per_s_v)
-            self.coulomb_direction = ref_dir
-            self.breakaway = brk
-            # the fed-forward push reaches the force PI's reference when the valve's volts reach
-            # the chambers (spool and tube), so that the PI does not push it a second time
-            self._ff_line.append(level * (ref_dir + brk))
-            fed = self._ff_line.popleft()
-            at_rest_push = level * error_dir
-            tau_ref += np.asarray(self.friction.C_nm_s_per_rad) * phi_ref_dot + np.where(
-                at_rest, at_rest_push, fed
-            )
-            # what static friction takes while the joint stands still: the at-rest push, or the
-            # breakaway part of the push at a stuck reversal (the observer counts it as friction)
-            hold = np.where(at_rest, at_rest_push, level * brk)
-        self.feedforward_v = feedforward
-        f_ref = fm.cylinder_force_from_tau_phi(tau_ref, self.p.forceps)  # eq. (3) inverted
-        f = forceps_cylinder_force(p_gauge, self.p)
-        self._observe(phi, phi_dot_slow, q, f, hold)
-        return to_volts(self.force_pi(f_ref - f) + feedforward)
+        """Valve voltages (3) for motion-angle references ``q_ref`` (q1, q2, q3), rad.
 
-    def _observe(self, phi: F64, phi_dot: F64, q: F64, f_cyl: F64, hold: F64) -> None:
-        """External force observer, eq. (5)-(9): tau_phi_ext = tau_phi - Z.
+        Per joint phi (eq. (2): phi = J_x x; eq. (1): q = J_link phi):
 
-        A joint held still against its static friction is pushed by the compensation ``hold`` (at
-        rest, or the breakaway push at a stuck reversal); while it does not move, that push is what
-        its friction takes, so Z counts it.
+        - the cascade: tau_ref = K_pp (phi_ref - phi) + K_pd (phi_ref' - phi'), phi' filtered;
+        - with friction compensation, eq. (4) on the reference velocity, C phi_ref' plus the Coulomb
+          level D e^(2 mu |q1|) (the capstan on the fingers) times a direction: the reference's
+          sgn(phi_ref'), switched at a reversal over ``friction_switch_s`` (the rate the valve can
+          deliver), its change fed straight to the valve as the volts that make the chambers
+          deliver it (force rate / rate per volt); at a step's plateau (the reference still for
+          ``REST_S``) the direction the error asks for instead, withdrawn as the joint moves, so
+          that a small step breaks the joint free (1 deg steps, seed 000 4.1);
+        - static friction (beyond eq. (4)): a joint the moving reference has left behind
+          (``BREAK_BEHIND_RAD``, after ``BREAK_MOVING_S`` one way) and that does not follow
+          (``BREAK_FOLLOW_RAD_S``) is stuck, and pushed by the breakaway level, static_ratio x the
+          Coulomb level, for one spell of at most ``BREAK_MAX_S`` until it follows or the reference
+          turns (a jaw held in contact is not pushed on and on); the fed-forward push reaches the
+          force PI's reference only when the valve's volts reach the chambers (spool and tube), so
+          that the PI does not push it a second time;
+        - f_ref = J_x^T tau_ref (eq. (3) inverted), the force PI of Fig. 6 on f = A_a P_a - A_b P_b,
+          plus the fed-forward volts;
+        - the observer (eq. (5)-(9)): tau_phi_ext = low-pass(tau_phi - Z), Z of eq. (4) on the slow
+          velocity, counting the compensation's push as friction while a joint stands still.
         """
-        tau_phi = fm.tau_phi_from_cylinder_force(f_cyl, self.p.forceps)  # eq. (3)
-        z = self.friction.torque(phi_dot, float(q[0]), self.deadband)  # eq. (4)
-        still = np.abs(phi_dot) <= self.deadband
-        z = np.where(still, z + hold, z)
-        tau_phi_ext = self.observer_lp(tau_phi - z)  # eq. (5)
-        tau_q_ext = fm.tau_q_from_tau_phi(tau_phi_ext)  # eq. (6)-(7)
-        self.estimate = ForcepsEstimate(
-            tau_q_ext_nm=tau_q_ext,
-            tip=fm.tip_force(q, tau_q_ext[:2], self.p.forceps),  # eq. (8)
-            grasp_force_n=fm.grasp_force(float(tau_q_ext[2]), self.p.forceps),  # eq. (9)
+        self._ff_head = K.forceps_step(
+            np.asarray(pot_m, dtype=float),
+            p_gauge,
+            np.asarray(q_ref, dtype=float),
+            self.Kpp,
+            self.Kpd,
+            self.friction_compensation,
+            self._c,
+            self._s,
+            fm.J_LINK,
+            fm.J_LINK_INV,
+            fm.J_LINK_INV_T,
+            self._st,
+            self._flags,
+            self._ff_line,
+            self._ff_head,
+            self._volts,
         )
+        self._estimate = None
+        self._stepped = True
+        return self._volts.copy()
