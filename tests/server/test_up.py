@@ -6,6 +6,7 @@ stops it with SIGINT, as Ctrl-C does, and checks that both children went with it
 
 from __future__ import annotations
 
+import http.cookiejar
 import json
 import os
 import queue
@@ -208,10 +209,13 @@ def test_up_prints_both_urls_in_time(up: Up) -> None:
 
 
 def test_up_urls_serve_their_pages(up: Up) -> None:
-    for view in ("operator", "monitor"):
-        status, body = get(up.urls[view])
+    for view in ("operator", "monitor"):  # as a browser opens them: the token exchanged for a cookie
+        opener = urllib.request.build_opener(urllib.request.HTTPCookieProcessor(http.cookiejar.CookieJar()))
+        with opener.open(up.urls[view], timeout=15) as r:
+            status, body = r.status, r.read().decode("utf-8", "replace")
         assert status == 200, (view, status, body[:300])
         assert '"view": "' + view + '"' in body  # the page's boot block, before viser's client
+        assert token_of(up.urls[view]) not in body
     op, mon = token_of(up.urls["operator"]), token_of(up.urls["monitor"])
     base = up.urls["operator"].split("?", 1)[0]
     status, body = get(f"{base}?token={mon}")
