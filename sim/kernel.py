@@ -125,6 +125,7 @@ instrument = _jit(_arm.instrument_core)
 yaw_inertia = _jit(_arm.yaw_inertia_core)
 forceps_tip = _jit(_forceps.tip_core)
 forceps_jacobian = _jit(_forceps.tip_jacobian_core)
+arm_frames = _jit(_arm.frames_core)
 
 # Rows of the state array S (shape (6, N_ACT))
 POS, VEL, PA, PB, SPOOL, SPOOL_V = range(6)
@@ -362,6 +363,111 @@ def integrate(
                 m1, d1 = port_flow(sup_b, b, r_lam, rho0, ps, pb)
                 m2, d2 = port_flow(exh_b, b, r_lam, rho0, patm, pb)
                 S[3, i] = chamber_update(pb, Vb, 0.0, m1 + m2, d1 + d2, nRT, n, dt)
+
+
+@_jit
+def _point_jacobian(frames: NDArray[np.float64], p: NDArray[np.float64], J: NDArray[np.float64]) -> None:
+    """d p / d q (3, 6) of a point p fixed to the instrument, from :func:`arm_frames`: as
+    :func:`pneuma.robot.model.arm.point_jacobian`, the geometric columns z_i x (p - o_i) with the
+    origins base, base, elbow, wrist, wrist, wrist, and J1's z_1 x elbow (the timing pulley
+    translates the forearm without turning it)."""
+    for i in range(6):
+        if i == 1:
+            lx, ly, lz = frames[6, 0], frames[6, 1], frames[6, 2]
+        elif i == 0:
+            lx, ly, lz = p[0], p[1], p[2]
+        else:
+            o = 6 if i == 2 else 7
+            lx, ly, lz = p[0] - frames[o, 0], p[1] - frames[o, 1], p[2] - frames[o, 2]
+        ax, ay, az = frames[i, 0], frames[i, 1], frames[i, 2]
+        J[0, i] = ay * lz - az * ly
+        J[1, i] = az * lx - ax * lz
+        J[2, i] = ax * ly - ay * lx
+
+
+@_jit
+def arm_external(
+    S: NDArray[np.float64],
+    geometry: NDArray[np.float64],
+    guide_force: NDArray[np.float64],
+    guide_damping: float,
+    guiding: bool,
+    wall_on: bool,
+    rcm: NDArray[np.float64],
+    wall_k: float,
+    frames: NDArray[np.float64],
+    ext: NDArray[np.float64],
+    wall_force: NDArray[np.float64],
+) -> None:
+    """Generalised forces on the arm's joints (``ext[:6]``) of a hand guiding the tool tip (its push
+    ``guide_force`` and a damper ``guide_damping`` on the tip's velocity) and of the abdominal wall
+    (a spring ``wall_k`` pulling the shaft's closest point to ``rcm``; its force in ``wall_force``),
+    each mapped to the joints by J^T f. ``geometry``: L1, L2, l2, Lt; ``frames``: scratch space."""
+    q = S[0]
+    arm_frames(q[0], q[1], q[2], q[3], q[4], q[5], geometry[0], geometry[1], geometry[2], geometry[3], frames)
+    tau = np.zeros(6)
+    J = np.empty((3, 6))
+    tip = frames[8]
+    if guiding:
+        _point_jacobian(frames, tip, J)
+        f = np.empty(3)
+        for k in range(3):
+            v = 0.0
+            for i in range(6):
+                v += J[k, i] * S[1, i]
+            f[k] = guide_force[k] - guide_damping * v
+        for i in range(6):
+            tau[i] += J[0, i] * f[0] + J[1, i] * f[1] + J[2, i] * f[2]
+    for k in range(3):
+        wall_force[k] = 0.0
+    if wall_on:
+        axis = frames[9]
+        d = (rcm[0] - tip[0]) * axis[0] + (rcm[1] - tip[1]) * axis[1] + (rcm[2] - tip[2]) * axis[2]
+        closest = np.empty(3)
+        for k in range(3):
+            closest[k] = tip[k] + d * axis[k]
+            wall_force[k] = wall_k * (rcm[k] - closest[k])
+        _point_jacobian(frames, closest, J)
+        for i in range(6):
+            tau[i] += J[0, i] * wall_force[0] + J[1, i] * wall_force[1] + J[2, i] * wall_force[2]
+    for i in range(6):
+        ext[i] = tau[i]
+
+
+@_jit
+def advance(
+    u_volts: NDArray[np.float64],
+    hist: NDArray[np.float64],
+    head: int,
+    delay_ticks: NDArray[np.int64],
+    centre_v: float,
+    span_v: float,
+    spool: NDArray[np.float64],
+    S: NDArray[np.float64],
+    P: NDArray[np.float64],
+    G: NDArray[np.float64],
+    ext: NDArray[np.float64],
+    hand_ref: float,
+    n_steps: int,
+    dt: float,
+    truth: NDArray[np.float64],
+) -> bool:
+    """One control tick: the valve voltages ``u_volts`` (clipped to 0-10 V) enter the tubes' delay
+    line ``hist`` at row ``head``; each valve's delayed voltage, as a spool opening (-1..1 about
+    the centre), drives :func:`integrate` for ``n_steps``. Returns False, changing nothing, if a
+    voltage is not finite."""
+    n_act = u_volts.shape[0]
+    for i in range(n_act):
+        if not math.isfinite(u_volts[i]):
+            return False
+    n_hist = hist.shape[0]
+    for i in range(n_act):
+        hist[head, i] = min(max(u_volts[i], 0.0), 10.0)
+    for i in range(n_act):
+        row = (head - delay_ticks[i] + n_hist) % n_hist
+        spool[i] = (hist[row, i] - centre_v) / span_v
+    integrate(S, P, G, spool, ext, hand_ref, n_steps, dt, truth)
+    return True
 
 
 @_jit
