@@ -5,8 +5,11 @@
   static (breakaway) friction from the torque each joint stood against at the slow reversals;
 - yaw inertia estimation (seed 002 eq. (29)-(32), section 4.1): see ``inertia.py``.
 
-Each takes a ``step(valves) -> SensorFrame`` callable, so the same code drives the plant in process
-or the robot through its IO, and sees only sensor readings.
+The friction identification drives the robot's own forceps stream: a ``servo(q_rad) -> SensorFrame``
+callable streams one setpoint through one control period of the robot's runtime (in lockstep with
+the plant, or on the robot), and the procedure reads the sensor frames through the robot's forceps
+controller (:class:`pneuma.robot.control.forceps_servo.Forceps`), run with
+:data:`IDENTIFICATION_CONFIG`.
 """
 
 from __future__ import annotations
@@ -16,19 +19,43 @@ import math
 from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 from pneuma.robot.control.arm import YawInertiaModel
-from pneuma.robot.control.forceps import MAX_STATIC_RATIO, ForcepsController, ForcepsFriction
-from pneuma.robot.model.params import NOMINAL, RobotParams
-from pneuma.sim.sensors import SensorFrame
+from pneuma.robot.control.config import ControllerConfig
+from pneuma.robot.control.forceps import MAX_STATIC_RATIO, ForcepsFriction
+from pneuma.robot.io.signals import SensorFrame
+from pneuma.robot.model import forceps as fm
+from pneuma.robot.model.params import NOMINAL
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
-Step = Callable[[np.ndarray], SensorFrame]
+if TYPE_CHECKING:
+    from pneuma.robot.control.forceps_servo import Forceps
+
+F64 = NDArray[np.float64]
+Servo = Callable[[F64], SensorFrame]
+"""Stream one forceps setpoint (q1, q2, q3 of seed 000 eq. (1), rad) through one control period of
+the robot; the sensor frame that period returned."""
+IDENTIFICATION_CONFIG = ControllerConfig(forceps_friction_compensation=False)
+"""The controllers the identification runs: the forceps without friction compensation, as on a new
+instrument (seed 000 3.2 identified Table 1 before compensating with it)."""
 SLOW_RAD_S = 0.3
 FAST_RAD_S = 2.0
 SWEEP_RAD = math.radians(35.0)
+"""Each mechanical joint's triangle wave, +/- about its base."""
+JAWS_OPEN_RAD = math.radians(25.0)
+"""The opening q3 a finger's sweep is centred on: a finger swept alone moves the opening by as much
+as itself (eq. (1): q3 = phi_gL - phi_gR), and the robot takes opening setpoints in [-10, 60] deg
+(the jaws squeeze at most 10 deg past closed), so the sweep is centred in that range. About a closed
+opening it would ask the jaws to cross each other by 35 deg, which no instrument can do."""
+FINGER_SWEEP_RAD = math.radians(34.0)
+"""A finger's triangle wave: within the 70 deg of the opening's setpoint range, 1 deg inside each end."""
+MOVE_RAD_S = 0.5
+"""The setpoint's speed from one sweep's end to the next one's start (the robot refuses a jump)."""
+DWELL_S = 0.3
+"""...and the hold there before the sweep starts."""
 CAPSTAN_Q1_RAD = math.radians(60.0)
 BREAK_DETECT_RAD = math.radians(0.2)
 """A joint stopped at a reversal has broken free once it has moved this far the new way: above the
@@ -40,45 +67,56 @@ ANGLE_SMOOTH_TICKS = 20
 stuck spell stay under BREAK_DETECT_RAD."""
 
 
+def _move(servo: Servo, forceps: Forceps, q_to: F64, dt_s: float) -> None:
+    """Stream a straight line from the forceps' setpoint to ``q_to`` at ``MOVE_RAD_S``, then hold
+    ``DWELL_S`` there."""
+    q_from = forceps.q_cmd
+    n_move = max(1, math.ceil(float(np.max(np.abs(q_to - q_from))) / (MOVE_RAD_S * dt_s)))
+    for k in range(1, n_move + 1):
+        servo(q_from + (q_to - q_from) * (k / n_move))
+    for _ in range(round(DWELL_S / dt_s)):
+        servo(q_to)
+
+
 def _sweep(
-    step: Step,
-    frame: SensorFrame,
-    ctrl: ForcepsController,
+    servo: Servo,
+    forceps: Forceps,
     joint: int,
     speed: float,
-    q_base: np.ndarray,
+    q_base: F64,
     cycles: int = 2,
     breakaways: list[tuple[float, float]] | None = None,
-) -> tuple[SensorFrame, list[float], list[float]]:
-    """Triangle-wave the mechanical joint ``joint`` at ``speed``; return the torques and the ramp
-    velocities sampled in the constant-speed middle of each ramp. With ``breakaways``, also append
-    (new direction, peak torque) of each reversal: the torque the joint stood still against until
-    it broke free, its static friction."""
-    from pneuma.robot.model import forceps as fm
-
-    u = np.full(11, 5.0)
+) -> tuple[list[float], list[float]]:
+    """Triangle-wave the mechanical joint ``joint`` at ``speed`` about ``q_base``; return the
+    torques and the ramp velocities sampled in the constant-speed middle of each ramp. With
+    ``breakaways``, also append (new direction, peak torque) of each reversal: the torque the joint
+    stood still against until it broke free, its static friction."""
+    ctrl, dt_s = forceps.controller, forceps.controller.dt_s
+    amplitude = SWEEP_RAD if joint == 0 else FINGER_SWEEP_RAD
     phi_base = fm.phi_from_q(q_base)
-    half = SWEEP_RAD / speed  # seconds per ramp from -A to +A is 2A / speed
-    period = 4.0 * half
-    n = round(cycles * period / 1e-3)
+    phi_start = phi_base.copy()
+    phi_start[joint] -= amplitude
+    _move(servo, forceps, fm.q_from_phi(phi_start), dt_s)
+    quarter = amplitude / speed  # a ramp from -A to +A takes 2 A / speed: half the period
+    period = 4.0 * quarter
+    n = round(cycles * period / dt_s)
     tau, vel = [], []
     trace_tau, trace_phi, reversals = [], [], []
     ph_prev = 0.0
     for k in range(n):
-        t = k * 1e-3
-        ph = (t % period) / period
+        ph = (k * dt_s % period) / period
         tri = 4.0 * ph - 1.0 if ph < 0.5 else 3.0 - 4.0 * ph  # -1..1
         phi_ref = phi_base.copy()
-        phi_ref[joint] += SWEEP_RAD * tri
-        u[6:9] = ctrl.step(frame.forceps_pot_m, frame.pressure_gauge_pa, fm.q_from_phi(phi_ref))
-        frame = step(u)
+        phi_ref[joint] += amplitude * tri
+        frame = servo(fm.q_from_phi(phi_ref))
+        torque = float(ctrl.measured_torque(frame.pressure_gauge_pa)[joint])
         in_ramp = min(abs(ph - 0.25), abs(ph - 0.75)) < 0.12
-        if k * 1e-3 > period / 2 and in_ramp:
+        if k * dt_s > period / 2 and in_ramp:
             # the commanded ramp speed: at constant speed the joint follows it, and it is noise-free
-            tau.append(float(ctrl.measured_torque(frame.pressure_gauge_pa)[joint]))
+            tau.append(torque)
             vel.append(speed if ph < 0.5 else -speed)
         if breakaways is not None:
-            trace_tau.append(float(ctrl.measured_torque(frame.pressure_gauge_pa)[joint]))
+            trace_tau.append(torque)
             trace_phi.append(float(ctrl.measured_phi(frame.forceps_pot_m)[joint]))
             if k > 0 and ph_prev < 0.5 <= ph:
                 reversals.append((k, -1.0))  # the top: the reference turns negative
@@ -86,8 +124,9 @@ def _sweep(
                 reversals.append((k, 1.0))  # the bottom: the phase wraps
         ph_prev = ph
     if breakaways is not None:
-        breakaways += _breakaways(np.array(trace_tau), np.array(trace_phi), reversals, round(half / 2e-3))
-    return frame, tau, vel
+        window = round(quarter / (2.0 * dt_s))
+        breakaways += _breakaways(np.array(trace_tau), np.array(trace_phi), reversals, window)
+    return tau, vel
 
 
 def _breakaways(
@@ -108,47 +147,74 @@ def _breakaways(
     return out
 
 
-def _fit_joint(
-    step: Step, frame: SensorFrame, ctrl: ForcepsController, joint: int, q_base: np.ndarray
-) -> tuple[SensorFrame, float, float, float]:
+def _levels(taus: list[float], vels: list[float]) -> tuple[float, float, float]:
+    """C, D and b of tau = C v + D sgn(v) + b fitted to ramp samples; b absorbs a constant load
+    (rod-area imbalance, gravity)."""
+    v = np.array(vels)
+    A = np.stack([v, np.sign(v), np.ones_like(v)], 1)
+    (c, d, b), *_ = np.linalg.lstsq(A, np.array(taus), rcond=None)
+    return float(c), float(d), float(b)
+
+
+def _static(breaks: list[tuple[float, float]], b: float) -> float:
+    """The breakaway level from the reversals' peaks about the constant load ``b`` (nan without
+    a peak each way)."""
+    up = [t - b for dd, t in breaks if dd > 0]
+    down = [b - t for dd, t in breaks if dd < 0]
+    return float(np.mean(up + down)) if up and down else float("nan")
+
+
+def _fit_joint(servo: Servo, forceps: Forceps, joint: int, q_base: F64) -> tuple[float, float, float]:
     """C, D and the static friction of one mechanical joint about ``q_base`` from a slow and a
     fast sweep; the static friction from the slow sweep's reversals, where the joint stops."""
     taus, vels = [], []
     breaks: list[tuple[float, float]] = []
     for speed in (SLOW_RAD_S, FAST_RAD_S):
-        frame, tau, vel = _sweep(
-            step, frame, ctrl, joint, speed, q_base, breakaways=breaks if speed == SLOW_RAD_S else None
+        tau, vel = _sweep(
+            servo, forceps, joint, speed, q_base, breakaways=breaks if speed == SLOW_RAD_S else None
         )
         taus += tau
         vels += vel
-    v = np.array(vels)
-    # tau = C v + D sgn(v) + b: b absorbs a constant load (rod-area imbalance, gravity)
-    A = np.stack([v, np.sign(v), np.ones_like(v)], 1)
-    (c, d, b), *_ = np.linalg.lstsq(A, np.array(taus), rcond=None)
-    up = [t - b for dd, t in breaks if dd > 0]
-    down = [b - t for dd, t in breaks if dd < 0]
-    static = float(np.mean(up + down)) if up and down else float("nan")
-    return frame, max(float(c), 0.0), max(float(d), 0.0), static
+    c, d, b = _levels(taus, vels)
+    return max(c, 0.0), max(d, 0.0), _static(breaks, b)
 
 
-def identify_forceps_friction(
-    step: Step, frame: SensorFrame, params: RobotParams = NOMINAL
-) -> ForcepsFriction:
-    """Fit tau = C phi' + D sgn(phi') per joint from slow and fast sweeps (seed 000 3.2)."""
-    # Identification runs without friction compensation, as on a new instrument.
-    ctrl = ForcepsController(params, friction_compensation=False)
+def identify_forceps_friction(servo: Servo, forceps: Forceps) -> ForcepsFriction:
+    """Fit tau = C phi' + D sgn(phi') per joint from slow and fast sweeps (seed 000 3.2), streamed
+    through ``servo`` to the robot's ``forceps``, whose controller must run without friction
+    compensation (:data:`IDENTIFICATION_CONFIG`): a compensated joint would hide what is measured.
+
+    The capstan mu of eq. (4) from a finger's friction with the first joint bent by
+    ``CAPSTAN_Q1_RAD``: exp(2 mu |q1|) is the ratio of its breakaway levels bent and straight (the
+    wire's friction on the pulleys, static as well as sliding); they are read at the reversals, where
+    the joint stands still, to 1-2 %, while the sliding level is read through the slow sweep's
+    stick-slip (the fingers stand still for most of it without compensation), which reads a bent
+    finger's Coulomb level 10-15 % low. Without a breakaway each way, the Coulomb levels' ratio."""
+    if forceps.controller.friction_compensation:
+        raise ValueError(
+            "the friction identification needs the forceps without friction compensation "
+            "(run the robot with calibration.IDENTIFICATION_CONFIG)"
+        )
+    opening = np.array([0.0, 0.0, JAWS_OPEN_RAD])
     C, D, S = [0.0] * 3, [0.0] * 3, [1.0] * 3
+    static = [float("nan")] * 3
     for j in range(3):
-        frame, C[j], D[j], static = _fit_joint(step, frame, ctrl, j, np.zeros(3))
-        if D[j] > 0 and math.isfinite(static):
+        C[j], D[j], static[j] = _fit_joint(servo, forceps, j, np.zeros(3) if j == 0 else opening)
+        if D[j] > 0 and math.isfinite(static[j]):
             # a breakaway below the Coulomb level is noise (none); above the bound, not friction
-            S[j] = min(max(static / D[j], 1.0), MAX_STATIC_RATIO)
-    # Capstan factor: the fingers' Coulomb level with q1 bent, exp(2 mu |q1|) (eq. (4)).
-    _, tau, vel = _sweep(step, frame, ctrl, 1, SLOW_RAD_S, np.array([CAPSTAN_Q1_RAD, 0.0, 0.0]))
-    v = np.array(vel)
-    t_arr = np.array(tau) - C[1] * v
-    d_bent = 0.5 * float(np.mean(t_arr[v > 0]) - np.mean(t_arr[v < 0]))
-    mu = math.log(max(d_bent, 1e-9) / max(D[1], 1e-9)) / (2.0 * CAPSTAN_Q1_RAD)
+            S[j] = min(max(static[j] / D[j], 1.0), MAX_STATIC_RATIO)
+    # Capstan factor: the fingers' friction with q1 bent, exp(2 mu |q1|) (eq. (4)).
+    bent = opening + np.array([CAPSTAN_Q1_RAD, 0.0, 0.0])
+    breaks: list[tuple[float, float]] = []
+    tau, vel = _sweep(servo, forceps, 1, SLOW_RAD_S, bent, breakaways=breaks)
+    v, t_arr = np.array(vel), np.array(tau)
+    b_bent = 0.5 * float(np.mean(t_arr[v > 0]) + np.mean(t_arr[v < 0]))
+    static_bent = _static(breaks, b_bent)
+    if math.isfinite(static_bent) and math.isfinite(static[1]) and static[1] > 0:
+        ratio = static_bent / static[1]
+    else:
+        ratio = 0.5 * float(np.mean(t_arr[v > 0]) - np.mean(t_arr[v < 0])) / max(D[1], 1e-9)
+    mu = math.log(max(ratio, 1e-9)) / (2.0 * CAPSTAN_Q1_RAD)
     return ForcepsFriction((C[0], C[1], C[2]), (D[0], D[1], D[2]), max(mu, 0.0), (S[0], S[1], S[2]))
 
 

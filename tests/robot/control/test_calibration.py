@@ -17,7 +17,9 @@ from pneuma.robot.control.calibration import (
     save_friction,
 )
 from pneuma.robot.control.forceps import ForcepsFriction
-from pneuma.robot.experiments.rig import make_plant
+from pneuma.robot.experiments.forceps import identify_friction
+from pneuma.robot.experiments.rig import make_plant, supervisor
+from pneuma.robot.io import SensorFrame
 
 
 def test_a_reversal_reads_the_torque_the_joint_stood_against_until_it_moved() -> None:
@@ -44,11 +46,11 @@ def test_a_joint_that_never_moves_gives_no_breakaway() -> None:
 
 
 def test_identification_on_the_plant_recovers_its_coulomb_and_breakaway_levels() -> None:
-    """On the plant with noise and a 10 % mismatch, without any friction compensation: the Coulomb
-    levels D within 10 % of the plant's, and the breakaway levels (static ratio x D, the push the
-    controller gives a stuck joint) within 8 % of the plant's static friction."""
+    """Run by the robot's runtime on the plant with noise and a 10 % mismatch, without any friction
+    compensation: the Coulomb levels D within 10 % of the plant's, and the breakaway levels (static
+    ratio x D, the push the controller gives a stuck joint) within 8 % of the plant's static friction."""
     plant = make_plant()
-    f = identify_forceps_friction(plant.step, plant.read(), plant.nominal)
+    f = identify_friction(plant)
     true = plant.params
     true_d = np.array([true.forceps.D1_nm, true.forceps.Dg_nm, true.forceps.Dg_nm])
     true_static = true.dynamics.forceps.static_ratio_1 * true_d
@@ -130,3 +132,14 @@ def test_files_that_are_not_calibrations_say_so(tmp_path) -> None:
     save_friction(good, path)
     path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())  # a byte-order mark from an editor
     assert load_calibration(path) == good
+
+
+def test_identification_refuses_a_friction_compensated_forceps() -> None:
+    """The robot's own compensation would hide the friction being measured."""
+    sup = supervisor(make_plant())
+
+    def servo(q_rad: np.ndarray) -> SensorFrame:
+        raise AssertionError(f"a sweep started ({q_rad})")
+
+    with pytest.raises(ValueError, match="without friction compensation"):
+        identify_forceps_friction(servo, sup.forceps)
