@@ -68,10 +68,11 @@ def _rows_inertia(cal: YawInertiaModel, table: YawInertiaModel) -> list[tuple[st
 
 def run(args: argparse.Namespace) -> int:
     from pneuma.robot.control.arm import YawInertiaModel
-    from pneuma.robot.control.calibration import identify_forceps_friction, save_friction
+    from pneuma.robot.control.calibration import save_friction
     from pneuma.robot.control.forceps import ForcepsFriction
     from pneuma.robot.control.inertia import save_model
     from pneuma.robot.experiments.arm import estimate_yaw_inertia
+    from pneuma.robot.experiments.forceps import identify_friction
     from pneuma.robot.experiments.rig import make_plant
 
     if args.seed < 0:
@@ -87,8 +88,8 @@ def run(args: argparse.Namespace) -> int:
     bar = ProgressBar(args.name)
     if args.name == "forceps-friction":
         bar(0.0)
-        # the procedure drives its own sweeps; the bar marks its start and end
-        cal = identify_forceps_friction(plant.step, plant.read(), plant.nominal)
+        # the robot's runtime streams the procedure's sweeps; the bar marks its start and end
+        cal = identify_friction(plant)
         bar(1.0)
         rows, table = _rows_friction(cal, ForcepsFriction.table1(plant.nominal)), "Table 1"
         save_friction(cal, out)

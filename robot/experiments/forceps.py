@@ -1,16 +1,24 @@
-"""Seed 000 section 4: the wrist forceps' position control and force estimation experiments."""
+"""Seed 000 section 4: the wrist forceps' position control and force estimation experiments.
+
+Each runs the robot's own runtime (:class:`pneuma.robot.runtime.supervisor.Supervisor`) in lockstep
+with the plant: the references go through its forceps stream (``servo_forceps_jp``), the estimates
+are read from its forceps controller, the truth from the plant.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from functools import lru_cache
 
 import numpy as np
-from pneuma.robot.control.calibration import identify_forceps_friction
-from pneuma.robot.control.forceps import ForcepsController
-from pneuma.robot.experiments.rig import make_plant, run_loop
+from pneuma.robot.control.calibration import IDENTIFICATION_CONFIG, identify_forceps_friction
+from pneuma.robot.control.forceps import ForcepsFriction
+from pneuma.robot.experiments.rig import check, make_plant, run, supervisor, tick
 from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
+from pneuma.robot.io.signals import SensorFrame
+from pneuma.robot.runtime.supervisor import Supervisor
 from pneuma.sim.plant import Plant
-from pneuma.sim.sensors import SensorFrame
 from pneuma.sim.world import Environment, ForcepsJig, GraspJig
 
 SETTLE_S = 0.5
@@ -18,28 +26,71 @@ SETTLE_S = 0.5
 START_S = 1.0
 """The sinusoids start at full speed; the first second of motion (the start-up transient) is not
 scored, as the seed's figures show the steady motion."""
+LIMITED_RAD = 1e-9
+"""A setpoint the controller took further than this from the reference streamed was changed by the
+robot's limits (the round trip through the mechanical joints of eq. (1) is exact to 1e-15)."""
 
 
-def _valves() -> np.ndarray:
-    return np.full(11, 5.0)
+def identify_friction(plant: Plant) -> ForcepsFriction:
+    """Seed 000 3.2's friction identification, run by the robot on ``plant``: its sweeps streamed
+    through the robot's forceps stream, its forceps controller without friction compensation."""
+    sup = supervisor(plant, config=IDENTIFICATION_CONFIG)
+
+    def servo(q_rad: np.ndarray) -> SensorFrame:
+        check(sup.servo_forceps_jp(q_rad), "an identification sweep's forceps setpoint")
+        tick(sup, sup.time_s + sup.dt_s)
+        assert sup.frame is not None
+        return sup.frame
+
+    return identify_forceps_friction(servo, sup.forceps)
 
 
-def _controller(p: dict[str, float], plant: Plant) -> ForcepsController:
-    """The forceps controller, with the friction model of Table 1 (``identify`` 0) or, as the seed
-    did to obtain Table 1, identified first on this same instrument, off the jig (``identify`` 1)."""
-    if not p["identify"]:
-        return ForcepsController(plant.nominal)
-    bench = make_plant(seed=plant.mismatch.seed)  # the same robot, free of any jig
-    friction = identify_forceps_friction(bench.step, bench.read(), bench.nominal)
-    return ForcepsController(plant.nominal, friction=friction)
+@lru_cache(maxsize=8)
+def _identified(mismatch_seed: int) -> ForcepsFriction:
+    """The friction identified on the instrument of mismatch draw ``mismatch_seed``, free of any
+    jig (deterministic: the same draw and sensor noise give the same result, so it is kept)."""
+    return identify_friction(make_plant(seed=mismatch_seed))
+
+
+def _robot(p: dict[str, float], env: Environment | None = None) -> tuple[Plant, Supervisor]:
+    """The plant (mismatch draw ``mismatch_seed``) and the robot's runtime over it, enabled, its
+    forceps on the friction model of Table 1 (``identify`` 0) or, as the seed did to obtain Table 1,
+    on one identified first on this same instrument, off the jig (``identify`` 1)."""
+    seed = int(p["mismatch_seed"])
+    plant = make_plant(env, seed=seed)
+    calibrations = {f"identified on instrument {seed}": _identified(seed)} if p["identify"] else None
+    return plant, supervisor(plant, calibrations=calibrations)
+
+
+class _Stream:
+    """A forceps reference ``ref(t)`` (q1, q2, q3, rad) streamed to the robot each tick; counts
+    the ticks whose setpoint the robot's limits changed (``limited``, a metric of every run)."""
+
+    def __init__(self, sup: Supervisor, ref: Callable[[float], np.ndarray]) -> None:
+        self.sup, self.ref = sup, ref
+        self.q = np.zeros(3)
+        self.limited = 0
+
+    def before(self, t: float) -> None:
+        self.q = self.ref(t)
+        check(self.sup.servo_forceps_jp(self.q), "a forceps setpoint")
+
+    def after(self, record: Callable[[float], None]) -> Callable[[float], None]:
+        def after_tick(t: float) -> None:
+            if float(np.max(np.abs(self.sup.forceps.q_cmd - self.q))) > LIMITED_RAD:
+                self.limited += 1
+            record(t)
+
+        return after_tick
+
+    def run(self, duration_s: float, record: Callable[[float], None], progress: Progress) -> None:
+        run(self.sup, duration_s, self.before, self.after(record), progress)
 
 
 def run_tracking(p: dict[str, float], progress: Progress) -> Outcome:
     """q1 and q2 sinusoids together (seed 000 4.1, Fig. 7)."""
-    plant = make_plant()
-    ctrl = _controller(p, plant)
+    plant, sup = _robot(p)
     A = math.radians(p["amplitude_deg"])
-    u = _valves()
 
     def ref(t: float) -> np.ndarray:
         s = max(t - SETTLE_S, 0.0)
@@ -54,16 +105,13 @@ def run_tracking(p: dict[str, float], progress: Progress) -> Outcome:
     t_log: list[float] = []
     err: list[np.ndarray] = []
 
-    def control(t: float, f: SensorFrame) -> np.ndarray:
-        u[6:9] = ctrl.step(f.forceps_pot_m, f.pressure_gauge_pa, ref(t))
-        return u
-
-    def record(t: float, f: SensorFrame) -> None:
+    def record(t: float) -> None:
         if t > SETTLE_S + START_S:
             t_log.append(t)
-            err.append(np.degrees(plant.truth().forceps_q_rad[:2] - ref(t - 1e-3)[:2]))
+            err.append(np.degrees(plant.truth().forceps_q_rad[:2] - ref(t)[:2]))
 
-    run_loop(plant, SETTLE_S + START_S + p["duration_s"], control, record, progress)
+    stream = _Stream(sup, ref)
+    stream.run(SETTLE_S + START_S + p["duration_s"], record, progress)
     e = np.abs(np.array(err))
     return Outcome(
         metrics={
@@ -71,6 +119,7 @@ def run_tracking(p: dict[str, float], progress: Progress) -> Outcome:
             "mae_q2_deg": float(e[:, 1].mean()),
             "max_err_q1_deg": float(e[:, 0].max()),
             "max_err_q2_deg": float(e[:, 1].max()),
+            "setpoints_limited": stream.limited,
         },
         series={"t_s": t_log, "err_q1_deg": e[:, 0].tolist(), "err_q2_deg": e[:, 1].tolist()},
     )
@@ -78,31 +127,28 @@ def run_tracking(p: dict[str, float], progress: Progress) -> Outcome:
 
 def run_steps(p: dict[str, float], progress: Progress) -> Outcome:
     """A staircase reference, one step a second, on q1 or q2 (seed 000 4.1, Fig. 8)."""
-    plant = make_plant()
-    ctrl = _controller(p, plant)
+    plant, sup = _robot(p)
     step = math.radians(p["step_deg"])
     joint = int(p["joint"]) - 1
     n_steps = int(p["steps"])
-    u = _valves()
-    ref = np.zeros(3)
     settled: list[list[float]] = [[] for _ in range(n_steps + 1)]
 
     def level(t: float) -> int:
         return min(n_steps, int(max(t - SETTLE_S, 0.0)))
 
-    def control(t: float, f: SensorFrame) -> np.ndarray:
-        ref[:] = 0.0
-        ref[joint] = step * level(t)
-        u[6:9] = ctrl.step(f.forceps_pot_m, f.pressure_gauge_pa, ref)
-        return u
+    def ref(t: float) -> np.ndarray:
+        q = np.zeros(3)
+        q[joint] = step * level(t)
+        return q
 
-    def record(t: float, f: SensorFrame) -> None:
-        k = level(t - 1e-3)
+    def record(t: float) -> None:
+        k = level(t)
         into = (t - SETTLE_S) - k
         if t > SETTLE_S and into > 0.7:  # the last 0.3 s of each step
             settled[k].append(plant.truth().forceps_q_rad[joint])
 
-    run_loop(plant, SETTLE_S + n_steps + 1.0, control, record, progress)
+    stream = _Stream(sup, ref)
+    stream.run(SETTLE_S + n_steps + 1.0, record, progress)
     means = np.degrees([np.mean(s) for s in settled])
     targets = p["step_deg"] * np.arange(n_steps + 1)
     increments = np.diff(means)
@@ -111,6 +157,7 @@ def run_steps(p: dict[str, float], progress: Progress) -> Outcome:
             "steady_error_max_deg": float(np.max(np.abs(means - targets))),
             "resolved": bool(np.all(increments > p["step_deg"] / 2.0)),
             "increments_deg": increments.round(3).tolist(),
+            "setpoints_limited": stream.limited,
         },
         series={"settled_deg": means.tolist(), "target_deg": targets.tolist()},
     )
@@ -125,10 +172,8 @@ def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
     else:
         normal = (0.0, 0.0, 1.0) if axis == "z" else (0.0, 1.0, 0.0)
         env = Environment(forceps_jig=ForcepsJig(enabled=True, normal=normal))
-    plant = make_plant(env)
-    ctrl = _controller(p, plant)
+    plant, sup = _robot(p, env)
     A = math.radians(p["amplitude_deg"])
-    u = _valves()
     opening0 = math.radians(20.0)
 
     def ref(t: float) -> np.ndarray:
@@ -146,15 +191,11 @@ def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
     t_log: list[float] = []
     startup: list[float] = []
 
-    def control(t: float, f: SensorFrame) -> np.ndarray:
-        u[6:9] = ctrl.step(f.forceps_pot_m, f.pressure_gauge_pa, ref(t))
-        return u
-
-    def record(t: float, f: SensorFrame) -> None:
+    def record(t: float) -> None:
         if t <= SETTLE_S:
             return
         tr = plant.truth()
-        e = ctrl.estimate
+        e = sup.forceps.estimate
         if axis == "grasp":
             # eq. (9) on the opening angle q3: a squeeze is a negative (closing) torque
             est_n, true_n = -e.grasp_force_n, tr.grasp_force_n
@@ -170,7 +211,8 @@ def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
         t_log.append(t)
 
     duration = START_S + p["periods"] / p["freq_hz"]  # the periods scored follow the start-up
-    run_loop(plant, SETTLE_S + duration, control, record, progress)
+    stream = _Stream(sup, ref)
+    stream.run(SETTLE_S + duration, record, progress)
     est_a, true_a = np.array(est), np.array(true)
     err = np.abs(est_a - true_a)
     max_force = float(np.max(np.abs(true_a)))
@@ -181,6 +223,7 @@ def _force_run(p: dict[str, float], progress: Progress, axis: str) -> Outcome:
             "max_force_n": max_force,
             "error_ratio": float(err.max() / max_force) if max_force > 0 else math.inf,
             "startup_max_error_n": max(startup),
+            "setpoints_limited": stream.limited,
         },
         series={"t_s": t_log, "estimated_n": est, "true_n": true},
     )
@@ -201,11 +244,15 @@ def run_force_grasp(p: dict[str, float], progress: Progress) -> Outcome:
 IDENTIFY = Param(
     1, 0, 1, "1", "1: identify the friction model first (seed 000 3.2); 0: use Table 1", integer=True
 )
+MISMATCH_SEED = Param(
+    0, 0, 999, "1", "which simulated instrument: the plant's mismatch draw (make_plant's seed)", integer=True
+)
 
 
 def _force_params(freq: float) -> dict[str, Param]:
     return {
         "identify": IDENTIFY,
+        "mismatch_seed": MISMATCH_SEED,
         "amplitude_deg": Param(30.0, 5.0, 60.0, "deg", "sinusoid amplitude"),
         "freq_hz": Param(freq, 0.05, 2.0, "Hz", "sinusoid frequency"),
         "periods": Param(2.0, 0.5, 20.0, "1", "how many periods to score, after the 1 s start-up"),
@@ -219,6 +266,7 @@ EXPERIMENTS = [
         summary="q1 and q2 follow 60 deg sinusoids at 0.4 and 0.5 Hz together",
         params={
             "identify": IDENTIFY,
+            "mismatch_seed": MISMATCH_SEED,
             "amplitude_deg": Param(60.0, 1.0, 90.0, "deg", "amplitude of both sinusoids"),
             "freq_q1_hz": Param(0.4, 0.05, 2.0, "Hz", "q1 frequency"),
             "freq_q2_hz": Param(0.5, 0.05, 2.0, "Hz", "q2 frequency"),
@@ -234,6 +282,7 @@ EXPERIMENTS = [
         summary="a staircase reference, one step per second: the position resolution",
         params={
             "identify": IDENTIFY,
+            "mismatch_seed": MISMATCH_SEED,
             "step_deg": Param(1.0, 0.1, 10.0, "deg", "step height"),
             "joint": Param(1, 1, 2, "1", "which joint, q1 or q2", integer=True),
             "steps": Param(8, 2, 30, "1", "number of steps", integer=True),
