@@ -64,7 +64,8 @@ def _robot_info(*extra: str) -> tuple[P.RobotInfo, str]:
 
 def test_forceps_friction_is_identified_saved_and_run_by_the_robot(pneuma, tmp_path) -> None:
     out = tmp_path / "forceps.json"
-    r = pneuma("calibrate", "forceps-friction", "--out", str(out), timeout=120)
+    # 80 s of sweeps through the robot's runtime: 35-50 s of CPU, more on a loaded host
+    r = pneuma("calibrate", "forceps-friction", "--out", str(out), timeout=400)
     assert r.returncode == 0, r.stderr
     assert "Table 1" in r.stdout and f"wrote {out}" in r.stdout
     cal = load_calibration(out)
