@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from pneuma.robot.io.signals import SensorFrame
 from pneuma.robot.model import arm as arm_model
 from pneuma.robot.model import forceps as forceps_model
 from pneuma.robot.model.params import NOMINAL, RobotParams
@@ -28,7 +29,7 @@ from pneuma.sim.layout import (
     build_tables,
 )
 from pneuma.sim.mismatch import perturb
-from pneuma.sim.sensors import SensorFrame, SensorModel
+from pneuma.sim.sensors import SensorModel
 from pneuma.sim.world import Environment, IntegratorConfig, Mismatch
 
 F64 = NDArray[np.float64]
@@ -102,7 +103,14 @@ class Plant:
         self.S = np.zeros((6, N_ACT))
         self._atm = self.params.pneumatics.air.atmosphere_pa
         self._has_b = self.P[:, K_HASB].copy()
-        self._cols = np.arange(N_ACT)
+        self._lin = self.P[:, K_LIN].copy()
+        self._wall_on = self.env.abdominal_wall.enabled
+        self._rcm = np.array(self.env.abdominal_wall.rcm_m, dtype=float)
+        geo = self.params.arm.geometry
+        self._geometry = np.array([geo.L1_m, geo.L2_m, geo.l2_m, geo.Lt_m])
+        self._frames = np.zeros((arm_model.FRAME_ROWS, 3))
+        self._span_v = self.nominal.pneumatics.valve.span_v
+        self._spool = np.zeros(N_ACT)
         self._head = 0
         self.reset()
 
@@ -129,6 +137,9 @@ class Plant:
         self.P, self.G = build_tables(self.params, env)
         self.G[G_VENT] = vent
         self._wall_ticks = max(1, round(env.abdominal_wall.update_period_s / self.integrator.tick_s))
+        self._wall_on = env.abdominal_wall.enabled
+        self._rcm = np.array(env.abdominal_wall.rcm_m, dtype=float)
+        self._lin = self.P[:, K_LIN].copy()
         self._ext_dirty = True
 
     def set_vent(self, on: bool) -> None:
@@ -153,46 +164,35 @@ class Plant:
 
     # -------------------------------------------------------------------------------------- step
     def _arm_external(self) -> None:
-        """Abdominal wall and hand-guiding forces on the arm, mapped to joints by J^T f."""
+        """Abdominal wall and hand-guiding forces on the arm, mapped to joints by J^T f (compiled:
+        :func:`pneuma.sim.kernel.arm_external`)."""
         wall = self.env.abdominal_wall
         guiding = self._guiding
         if not (wall.enabled or guiding):
             self.ext[:6] = 0.0
             self._wall_force[:] = 0.0
             return
-        pose = arm_model.forward(self.S[kernel.POS, :6], self.params.arm)
-        tau = np.zeros(6)
-        if guiding:
-            # the hand holds the tool as it pushes: a damper on the tip's velocity besides the push
-            J = arm_model.point_jacobian(pose, pose.p_base_tip)
-            v_tip = J @ self.S[kernel.VEL, :6]
-            tau += J.T @ (self.hand_guide_force_base_n - HAND_DAMPING_N_S_PER_M * v_tip)
-        self._wall_force[:] = 0.0
-        if wall.enabled:
-            axis = pose.R_base_tip[:, 1]
-            rcm = np.asarray(wall.rcm_m)
-            closest = pose.p_base_tip + float(np.dot(rcm - pose.p_base_tip, axis)) * axis
-            self._wall_force[:] = wall.stiffness_n_per_m * (rcm - closest)
-            tau += arm_model.point_jacobian(pose, closest).T @ self._wall_force
-        self.ext[:6] = tau
+        kernel.arm_external(
+            self.S, self._geometry, self.hand_guide_force_base_n, HAND_DAMPING_N_S_PER_M, guiding,
+            wall.enabled, self._rcm, wall.stiffness_n_per_m, self._frames, self.ext, self._wall_force,
+        )  # fmt: skip
 
     def step(self, valve_v: F64) -> SensorFrame:
         """Advance one control tick with the 11 valve voltages (0-10 V) and read the sensors."""
         u = np.asarray(valve_v, dtype=float)
-        if u.shape != (N_ACT,) or not np.isfinite(u).all():
+        if u.shape != (N_ACT,):
             raise ValueError(f"valve command must be {N_ACT} finite voltages")
-        # Ring buffer of past commands: the tubes delay each valve's effect (pneumatics.Tube).
-        n = self._hist.shape[0]
-        self._head = (self._head + 1) % n
-        np.clip(u, 0.0, 10.0, out=self._hist[self._head])
-        delayed = self._hist[(self._head - self.delay_ticks) % n, self._cols]
-        spool = (delayed - VALVE_CENTRE_V) / self.nominal.pneumatics.valve.span_v
-        if self._guiding or self._ext_dirty or self.tick % self._wall_ticks == 0:
+        if self._guiding or self._ext_dirty or (self._wall_on and self.tick % self._wall_ticks == 0):
             self._arm_external()
             self._ext_dirty = False
-        kernel.integrate(
-            self.S, self.P, self.G, spool, self.ext, self.hand_ref_m, self.substeps, self.dt_s, self._truth
-        )
+        # the tubes delay each valve's effect (pneumatics.Tube): a ring buffer of past commands
+        head = (self._head + 1) % self._hist.shape[0]
+        if not kernel.advance(
+            u, self._hist, head, self.delay_ticks, VALVE_CENTRE_V, self._span_v, self._spool,
+            self.S, self.P, self.G, self.ext, self.hand_ref_m, self.substeps, self.dt_s, self._truth,
+        ):  # fmt: skip
+            raise ValueError(f"valve command must be {N_ACT} finite voltages")
+        self._head = head
         self.tick += 1
         return self.read()
 
@@ -202,7 +202,7 @@ class Plant:
         return self.tick * self.integrator.tick_s
 
     def read(self) -> SensorFrame:
-        return self.sensors.read(self.tick, self.time_s, self.S, self.P[:, K_LIN], self._atm, self._has_b)
+        return self.sensors.read(self.tick, self.time_s, self.S, self._lin, self._atm, self._has_b)
 
     def truth(self) -> Truth:
         S, t = self.S, self._truth
@@ -227,4 +227,4 @@ class Plant:
         )
 
 
-__all__ = ["Plant", "SensorFrame", "Truth"]
+__all__ = ["Plant", "Truth"]

@@ -6,33 +6,12 @@ from a seeded generator so runs repeat to the bit.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import NDArray
+from pneuma.robot.io.signals import SensorFrame
 from pneuma.robot.model.params import SensorParams
 
 F64 = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class SensorFrame:
-    """One sample of every sensor, in SI units (pressures gauge)."""
-
-    seq: int
-    stamp_s: float
-    arm_encoder_rad: F64
-    """(6,) joint encoders of q0..q5."""
-    arm_pot_rad: F64
-    """(6,) redundant joint potentiometers of q0..q5."""
-    forceps_pot_m: F64
-    """(3,) rod potentiometers of the forceps cylinders, from mid-stroke (x of seed 000 eq. (2))."""
-    grasper_encoder_m: float
-    """Slave piston position x_s (AS5311), seed 001 eq. (3)."""
-    master_encoder_m: float
-    """Bellows displacement x_m (AS5311), seed 001 eq. (1)."""
-    pressure_gauge_pa: F64
-    """(11, 2) chamber pressures [a, b] per actuator; the bellows has only a (b reads 0)."""
 
 
 def quantise(x: F64 | float, step: float) -> F64:
@@ -42,6 +21,8 @@ def quantise(x: F64 | float, step: float) -> F64:
 # Layout of the flat vector of raw values the plant hands over (one vector op per stage).
 _ENC, _POT, _FPOT, _GENC, _MENC, _PRES = (slice(0, 6), slice(6, 12), slice(12, 15), 15, 16, slice(17, 39))
 N_RAW = 39
+NOISE_BLOCK = 256
+"""Frames of normals drawn at once (the generator's stream is the same as one draw per frame)."""
 
 
 class SensorModel:
@@ -73,14 +54,24 @@ class SensorModel:
         lo[_PRES], hi[_PRES] = 0.0, p.pressure_range_gauge_pa
         self.lo, self.hi = lo, hi
         self._zeros = np.zeros(N_RAW)
+        self._normals = np.zeros((0, N_RAW))
+        self._row = 0
+        from pneuma.sim import kernel
+
+        self._sample = kernel.sample
+
+    def _next_normals(self) -> F64:
+        if self._row == self._normals.shape[0]:
+            self._normals = self.rng.standard_normal((NOISE_BLOCK, N_RAW))
+            self._row = 0
+        self._row += 1
+        return self._normals[self._row - 1]
 
     def read(self, seq: int, stamp_s: float, S: F64, lin: F64, atm: float, has_b: F64) -> SensorFrame:
         """Sample every sensor from the plant state ``S`` (see :func:`pneuma.sim.kernel.sample`)."""
-        from pneuma.sim import kernel
-
-        normals = self.rng.standard_normal(N_RAW) if self.noise else self._zeros
+        normals = self._next_normals() if self.noise else self._zeros
         x = np.empty(N_RAW)
-        kernel.sample(S, lin, atm, normals, self.sigma, self.step, self.quantised, self.lo, self.hi, has_b, x)
+        self._sample(S, lin, atm, normals, self.sigma, self.step, self.quantised, self.lo, self.hi, has_b, x)
         return SensorFrame(
             seq=seq,
             stamp_s=stamp_s,
