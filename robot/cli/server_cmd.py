@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from pneuma.robot.cli.common import (
     CONSOLE_PORT,
@@ -26,6 +27,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--port", type=int, default=CONSOLE_PORT, help=f"HTTP port (default {CONSOLE_PORT})")
     add_tls_options(p)
+    p.add_argument(
+        "--robot-credential",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="FILE",
+        help="a robot's commander credential (repeatable, one per robot; default for each robot: "
+        "PNEUMA_HOME/robots/<id>/commander.key, which pneuma robot keeps there)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,6 +44,6 @@ def run(args: argparse.Namespace) -> int:
     check_port(args.port)
     service.check_port_free(args.host, args.port)
     files = tls.from_args(args, args.host)
-    svc = service.build(args.connect, args.zenoh_config)
+    svc = service.build(args.connect, args.zenoh_config, robot_credentials=args.robot_credential)
     service.serve(svc, args.host, args.port, tls=files)
     return 0
