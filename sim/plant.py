@@ -29,7 +29,7 @@ from pneuma.sim.layout import (
     build_tables,
 )
 from pneuma.sim.mismatch import perturb
-from pneuma.sim.sensors import SensorModel
+from pneuma.sim.sensors import N_RAW, SensorModel
 from pneuma.sim.world import Environment, IntegratorConfig, Mismatch
 
 F64 = NDArray[np.float64]
@@ -113,6 +113,40 @@ class Plant:
         self._spool = np.zeros(N_ACT)
         self._head = 0
         self.reset()
+        self._warm_up()
+
+    _warm = False
+
+    def _warm_up(self) -> None:
+        """Load the compiled kernels once per process, on scratch copies of this plant's arrays:
+        their first call costs numba's start (seconds on a loaded host), which belongs here, not in
+        the first tick of a control loop."""
+        if Plant._warm:
+            return
+        hist, S, ext, truth = self._hist.copy(), self.S.copy(), self.ext.copy(), self._truth.copy()
+        kernel.advance(
+            np.full(N_ACT, VALVE_CENTRE_V), hist, 0, self.delay_ticks, VALVE_CENTRE_V, self._span_v,
+            self._spool.copy(), S, self.P, self.G, ext, 0.0, 1, self.dt_s, truth,
+        )  # fmt: skip
+        kernel.arm_external(
+            S, self._geometry, np.zeros(3), HAND_DAMPING_N_S_PER_M, True, True, self._rcm, 1.0,
+            self._frames.copy(), ext, np.zeros(3),
+        )  # fmt: skip
+        m = self.sensors  # its noise stream untouched
+        kernel.sample(
+            S,
+            self._lin,
+            self._atm,
+            m._zeros,
+            m.sigma,
+            m.step,
+            m.quantised,
+            m.lo,
+            m.hi,
+            self._has_b,
+            np.empty(N_RAW),
+        )
+        Plant._warm = True
 
     # ------------------------------------------------------------------------------------- setup
     def reset(self, arm_q_rad: F64 | None = None) -> None:

@@ -146,6 +146,7 @@ class ArmController:
         self._theta_of: YawInertiaModel | None = None
         self._theta = np.zeros(7)
         self._stepped = False
+        K.warm_up()
         self.gains_used = (self.Kpp.copy(), self.Kpd.copy())
 
     @property
@@ -179,10 +180,10 @@ class ArmController:
             self._s[K.AS_B] = self.inertia.B_nm_s_per_rad
             self._theta_of = self.inertia
         K.arm_step(
-            np.asarray(q_rad, dtype=float),
-            p_gauge,
-            np.asarray(q_ref, dtype=float),
-            self._no_qd_ref if qd_ref is None else np.asarray(qd_ref, dtype=float),
+            np.ascontiguousarray(q_rad, dtype=float),  # one array layout: one compiled version
+            np.ascontiguousarray(p_gauge, dtype=float),
+            np.ascontiguousarray(q_ref, dtype=float),
+            self._no_qd_ref if qd_ref is None else np.ascontiguousarray(qd_ref, dtype=float),
             qd_ref is not None,
             compliant,
             self.Kpp,

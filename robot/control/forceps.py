@@ -208,6 +208,7 @@ class ForcepsController:
         self._ff_head = 0
         self._volts = np.zeros(3)
         self._stepped = False
+        K.warm_up()
         self._estimate: ForcepsEstimate | None = ForcepsEstimate(
             np.zeros(3), fm.tip_force(np.zeros(2), np.zeros(2)), 0.0
         )
@@ -283,9 +284,9 @@ class ForcepsController:
           velocity, counting the compensation's push as friction while a joint stands still.
         """
         self._ff_head = K.forceps_step(
-            np.asarray(pot_m, dtype=float),
-            p_gauge,
-            np.asarray(q_ref, dtype=float),
+            np.ascontiguousarray(pot_m, dtype=float),  # one array layout: one compiled version
+            np.ascontiguousarray(p_gauge, dtype=float),
+            np.ascontiguousarray(q_ref, dtype=float),
             self.Kpp,
             self.Kpd,
             self.friction_compensation,

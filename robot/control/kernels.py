@@ -408,3 +408,26 @@ def arm_step(
         if i == 0:
             drive += s[AS_KB] * qd[0]  # eq. (23)
         volts[i] = _clip(s[AS_CENTRE_V] + drive, s[AS_V_MIN], s[AS_V_MAX])
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Load (or compile) every function here once, on scratch arrays of the types the controllers
+    pass: the first call costs numba's start (seconds on a loaded host), which belongs before a
+    control loop runs, not in the tick that enables the robot. Once per process."""
+    global _warm
+    if _warm:
+        return
+    v3, v6, p = np.zeros(3), np.zeros(6), np.zeros((11, 2))
+    eye = np.eye(3)
+    forceps_step(
+        v3, p, v3, v3, v3, True, np.ones((FC_ROWS, 3)), np.ones(FS_N), eye, eye, eye,
+        np.zeros((F_ROWS, 3)), np.zeros(5, dtype=np.bool_), np.zeros((2, 3)), 0, np.zeros(3),
+    )  # fmt: skip
+    arm_step(
+        v6, p, v6, v6, False, False, v6, v6, True, np.zeros(7), True, True, True,
+        np.ones((AC_ROWS, 6)), np.ones(AS_N), np.zeros((A_ROWS, 6)), np.zeros(2, dtype=np.bool_), np.zeros(6),
+    )  # fmt: skip
+    _warm = True

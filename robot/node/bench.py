@@ -47,6 +47,9 @@ PIVOT_AMPLITUDE_RAD = math.radians(8.0)
 PIVOT_HZ = 0.25
 INSERTION_M = 0.05
 """How deep the stream inserts the tool before it circles (pivoting needs the minimum depth)."""
+SERVO_TIMEOUT_MS = 250.0
+"""The robot's servo watchdog here, as every test robot on this shared host runs (the default 50 ms
+drops a stream starved for a moment to hold, and the pivot case would measure hold)."""
 LATENESS_WINDOW_S = 2.0
 """The robot's timing messages describe the last 2 s: only those received this long into a
 measurement window are counted, so that none describes the time before it."""
@@ -144,6 +147,7 @@ class _Robot:
         self.endpoint = f"tcp/127.0.0.1:{_free_port()}"
         argv = [sys.executable, "-m", "pneuma.robot.cli.main", "robot", "--id", ROBOT_ID]
         argv += ["--rate-hz", f"{rate_hz:g}", "--listen", self.endpoint]
+        argv += ["--servo-timeout-ms", f"{SERVO_TIMEOUT_MS:g}"]
         env = dict(os.environ, PNEUMA_HOME=home, PYTHONUNBUFFERED="1")
         self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         self._err: deque[str] = deque(maxlen=40)
