@@ -1,26 +1,27 @@
-"""Rotation helpers over the project's one rotation library, :mod:`scipy.spatial.transform`.
+"""Rotation helpers, written out in numpy: the same results as :mod:`scipy.spatial.transform` gives
+(tested against it), without its per-call overhead (tens of us to 1-2 ms a call on a loaded host),
+on the robot's per-tick paths: the forward kinematics' six rotations (:func:`elementary`), the
+inverse kinematics' (:func:`rot`, :func:`rot_seq`, :func:`angle_between`) and the tool pose's
+orientation (:func:`quat_wxyz`).
 
 (``viser.transforms`` would import the whole viser server, which the pure model must not.)
-Quaternions are (w, x, y, z) everywhere in Pneuma. The two helpers on the robot's publishing path,
-:func:`elementary` (the forward kinematics' six rotations) and :func:`quat_wxyz` (the tool pose's
-orientation), are written out in numpy: the same results as scipy's (tested against it), without
-its per-call overhead (1-2 ms a call on a loaded host, at 150 Hz).
+Quaternions are (w, x, y, z) everywhere in Pneuma.
 """
 
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 Mat3 = NDArray[np.float64]
 
 
 def rot(axis: str, angle_rad: float) -> Mat3:
     """Right-handed elementary rotation about ``axis`` ('x', 'y' or 'z'), as a 3x3 matrix."""
-    return np.asarray(Rotation.from_euler(axis, angle_rad).as_matrix(), dtype=np.float64)
+    return elementary(axis, np.array([angle_rad], dtype=np.float64))[0]
 
 
 _AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
@@ -62,7 +63,11 @@ def elementary(axes: str, angles_rad: NDArray[np.float64]) -> NDArray[np.float64
 
 def rot_seq(axes: str, angles_rad: NDArray[np.float64] | list[float]) -> Mat3:
     """Intrinsic rotation sequence, e.g. ``rot_seq("ZXY", [a, b, c]) = Rz(a) Rx(b) Ry(c)``."""
-    return np.asarray(Rotation.from_euler(axes.upper(), angles_rad).as_matrix(), dtype=np.float64)
+    stack = elementary(axes.lower(), np.asarray(angles_rad, dtype=np.float64).reshape(len(axes)))
+    out = stack[0]
+    for R in stack[1:]:
+        out = out @ R
+    return out
 
 
 def quat_wxyz(R: Mat3) -> NDArray[np.float64]:
@@ -85,5 +90,7 @@ def quat_wxyz(R: Mat3) -> NDArray[np.float64]:
 
 
 def angle_between(R_a: Mat3, R_b: Mat3) -> float:
-    """Geodesic angle between two rotations, in radians."""
-    return float(Rotation.from_matrix(R_a.T @ R_b).magnitude())
+    """Geodesic angle between two rotations, in radians: 2 atan2(|v|, |w|) of the quaternion of
+    R_a' R_b (as scipy's ``magnitude``; accurate down to small angles, unlike an arccos of the trace)."""
+    w, x, y, z = quat_wxyz(np.asarray(R_a).T @ np.asarray(R_b))
+    return 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w))
