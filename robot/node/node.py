@@ -28,38 +28,24 @@ import numpy as np
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.robot.io import SimControls
-from pneuma.robot.model.actuators import ACTUATOR_NAMES
 from pneuma.robot.model.pivot import default_rcm
-from pneuma.robot.model.rotations import quat_wxyz
 from pneuma.robot.model.urdf import build_urdf
 from pneuma.robot.node.auth import Verifier
 from pneuma.robot.node.credential import Credential
 from pneuma.robot.node.limiter import EventLimiter
-from pneuma.robot.runtime.loop import Pacer, TimingStats
-from pneuma.robot.runtime.supervisor import Result, Snapshot, Supervisor
-
-ARM_NAMES = ["q0", "q1", "q2", "q3", "q4", "q5"]
-FORCEPS_NAMES = ["q1", "q2", "q3"]
-PRESSURE_NAMES = list(ACTUATOR_NAMES)
-
-
-def _list(a: Any) -> list[float]:
-    return [float(x) for x in np.asarray(a).ravel()]
-
-
-def loop_timing(t: TimingStats) -> P.LoopTiming:
-    """The pacer's statistics as the wire's :class:`LoopTiming` (the same fields)."""
-    return P.LoopTiming(
-        rate_hz=t.rate_hz,
-        period_s=t.period_s,
-        realtime_ratio=t.realtime_ratio,
-        lateness_p50_s=t.lateness_p50_s,
-        lateness_p99_s=t.lateness_p99_s,
-        lateness_max_s=t.lateness_max_s,
-        missed_deadlines=t.missed_deadlines,
-        ticks=t.ticks,
-        behind=t.behind,
-    )
+from pneuma.robot.node.publisher import (
+    ARM_NAMES,
+    FORCEPS_NAMES,
+    SLOW,
+    STREAMS,
+    Outbox,
+    floats,
+    loop_timing,
+    publish_streams,
+    state_fields,
+)
+from pneuma.robot.runtime.loop import Pacer
+from pneuma.robot.runtime.supervisor import Result, Supervisor
 
 
 class RobotNode:
@@ -87,9 +73,9 @@ class RobotNode:
         self.verifier = Verifier(credential.key)
         self.limiter = EventLimiter()
         self._prefix_len = len(P.key(self.id)) + 1
-        self._seq: dict[str, int] = {}
-        self._put_lock = threading.Lock()
-        self._pub: dict[str, zenoh.Publisher] = {}
+        self.out = Outbox(session, self.id, lambda: core.time_s)
+        self._put = self.out.put
+        self._sim = core.io if isinstance(core.io, SimControls) else None  # (a protocol check: slow)
         self.dropped = 0
         self.unauthorised = 0
         self._servo_lock = threading.Lock()
@@ -97,7 +83,7 @@ class RobotNode:
         self._servo_seq = -1
         self._servo_wall = -math.inf
         self._state_lock = threading.Lock()
-        self._state_gen: object = None
+        self._state_gen = -1
         self._behind = False
         self._stop = threading.Event()
         self.alive = self.session.liveliness().declare_token(P.key(self.id, P.ALIVE))
@@ -177,7 +163,7 @@ class RobotNode:
                 cone_half_angle_rad=lim.cone_half_angle_rad,
             ),
             haptic_gain_max=self.core.beta_max,
-            default_rcm_m=_list(default_rcm(p)),
+            default_rcm_m=floats(default_rcm(p)),
             servo_timeout_s=self.core.s.servo_timeout_s,
             urdf=build_urdf(p),
             calibrations=dict(self.core.calibrations),
@@ -261,6 +247,14 @@ class RobotNode:
         if not result.ok:
             self._drop(f"servo_jp: {result.reason}")
 
+    @property
+    def stream_holder(self) -> str | None:
+        """The authenticated sender whose pivot stream the robot follows (None: silent for longer
+        than the servo timeout, so the next authenticated sender may start one)."""
+        with self._servo_lock:
+            silent = time.monotonic() - self._servo_wall > self.core.s.servo_timeout_s
+            return None if silent else self._servo_holder
+
     def _drop(self, detail: str) -> None:
         self.dropped += 1
         self._complain("dropped", f"{detail} (dropped so far: {self.dropped})")
@@ -284,51 +278,9 @@ class RobotNode:
         self.core.set_commanders(names)
 
     # -------------------------------------------------------------------------------- outbound
-    def _put(self, suffix: str, model: type[P.Published], stamp: float | None = None, **fields: Any) -> Any:
-        """Publish one message; the seq is taken and the message sent under one lock per node, so
-        messages of a key leave in seq order whichever thread sends them. ``stamp`` is when what it
-        says was true (a snapshot's time); by default, now on the robot's clock."""
-        k = P.key(self.id, suffix)
-        with self._put_lock:
-            seq = self._seq.get(k, 0)
-            self._seq[k] = seq + 1
-            msg = model(seq=seq, stamp=self.core.time_s if stamp is None else stamp, **fields)
-            pub = self._pub.get(k)
-            if pub is None:
-                name = suffix.replace("/", ".")
-                pub = self.session.declare_publisher(
-                    k, encoding=zenoh.Encoding("application/json").with_schema(P.encoding_name(name))
-                )
-                self._pub[k] = pub
-            pub.put(msg.to_json())
-            return msg
-
-    def _state_fields(self, s: Snapshot) -> dict[str, Any]:
-        return dict(
-            state=s.state,
-            is_homed=True,
-            is_busy=s.busy,
-            mode=s.mode,
-            faults=s.faults,
-            last_event=s.last_event,
-            haptic_gain=s.haptic_gain,
-            haptic_gain_max=s.haptic_gain_max,
-            instrument=s.instrument,
-            rcm_registered=s.rcm is not None,
-            register_rcm_allowed=s.register_allowed.ok,
-            register_rcm_reason=s.register_allowed.reason,
-            commanders=s.commanders,
-            io=self.core.io.kind,
-        )
-
-    def _generation(self) -> object:
-        """What changes with the operating state: the supervisor's ``generation`` (RobotCore has
-        none: its state, mode, faults and last event stand for it)."""
-        gen = getattr(self.core, "generation", None)
-        if gen is not None:
-            return gen
-        c = self.core
-        return (c.state, c.mode, tuple(c.faults), c.last_event)
+    def _generation(self) -> int:
+        """The supervisor's count of changes of state, mode and faults."""
+        return self.core.generation
 
     def _publish_state(self, due: bool = False) -> P.OperatingState:
         """Snapshot the robot; publish its operating state if ``due`` or it changed since the last
@@ -337,105 +289,33 @@ class RobotNode:
             gen = self._generation()  # before the snapshot: a change after it is seen next time
             s = self.core.snapshot()
             self._snap = s
+            fields = state_fields(s, self.core.io.kind)
             if due or gen != self._state_gen:
                 self._state_gen = gen
-                out: P.OperatingState = self._put(
-                    P.OPERATING_STATE, P.OperatingState, stamp=s.stamp, **self._state_fields(s)
-                )
+                out: P.OperatingState = self._put(P.OPERATING_STATE, P.OperatingState, s.stamp, **fields)
                 return out
-            k = P.key(self.id, P.OPERATING_STATE)
-            return P.OperatingState(seq=self._seq.get(k, 0), stamp=s.stamp, **self._state_fields(s))
+            return P.OperatingState(seq=self.out.next_seq(P.OPERATING_STATE), stamp=s.stamp, **fields)
 
     def publish(self, n: int) -> None:
+        """One publication: the runtime's events; the operating state at the state rate or as soon
+        as it changed; the streams someone listens to, from the same snapshot; timing at its rate."""
         for kind, detail in self.core.take_events():
             self._put(P.EVENTS, P.Event, kind=kind, detail=detail)
-        self._publish_state(due=n % self.state_every == 0)
-        s = self._snap  # what it says, stamped with its time (not the moment it is sent)
-        zero6 = [0.0] * 6
-        self._put(
-            P.ARM_MEASURED_JS,
-            P.JointState,
-            stamp=s.stamp,
-            name=ARM_NAMES,
-            position=_list(s.q),
-            velocity=_list(s.qd),
-            effort=_list(s.effort),
-        )
-        self._put(
-            P.ARM_SETPOINT_JS,
-            P.JointState,
-            stamp=s.stamp,
-            name=ARM_NAMES,
-            position=_list(s.q_setpoint),
-            velocity=zero6,
-            effort=zero6,
-        )
-        self._put(
-            P.TOOL_MEASURED_CP,
-            P.CartesianPose,
-            stamp=s.stamp,
-            position=_list(s.p_tip),
-            orientation=_list(quat_wxyz(s.R_tip)),
-        )
-        self._put(
-            P.FORCEPS_MEASURED_JS,
-            P.JointState,
-            stamp=s.stamp,
-            name=FORCEPS_NAMES,
-            position=_list(s.forceps_q),
-            velocity=[0.0] * 3,
-            effort=[0.0] * 3,
-        )
-        self._put(
-            P.FORCEPS_MEASURED_CF,
-            P.ForcepsWrench,
-            stamp=s.stamp,
-            force=_list(s.tip_force),
-            force_valid=[bool(v) for v in s.tip_force_valid],
-            grasp_force=s.grasp_force,
-        )
-        self._put(
-            P.GRASP_MEASURED_CF,
-            P.GraspTorque,
-            stamp=s.stamp,
-            estimated_nm=s.grasp_torque_nm,
-            displayed_nm=s.displayed_torque_nm,
-        )
-        if s.pivot_measured is not None:
-            self._put(
-                P.PIVOT_MEASURED_JS,
-                P.PivotState,
-                stamp=s.stamp,
-                position=_list(s.pivot_measured),
-                rcm_error_m=s.rcm_error_m,
-            )
-        if s.pivot_setpoint is not None:
-            self._put(P.PIVOT_SETPOINT_JS, P.PivotState, stamp=s.stamp, position=_list(s.pivot_setpoint))
-        if isinstance(self.core.io, SimControls):
-            truth = self.core.io.truth()
-            self._put(
-                P.SIM_TRUTH,
-                P.SimTruth,
-                arm_position=_list(truth.arm_q_rad),
-                forceps_position=_list(truth.forceps_q_rad),
-                jig_force=_list(truth.jig_force_n),
-                grasp_force=truth.grasp_force_n,
-                grasper_torque_nm=truth.grasper_torque_nm,
-                wall_force=_list(truth.wall_force_n),
-            )
-        if n % self.state_every == 0:
-            self._put(
-                P.RCM_MEASURED_CP, P.RcmState, stamp=s.stamp, position=None if s.rcm is None else _list(s.rcm)
-            )
-            self._put(
-                P.PRESSURES,
-                P.Pressures,
-                stamp=s.stamp,
-                names=PRESSURE_NAMES,
-                gauge_pa=[_list(row) for row in s.pressures],
-            )
+        slow = n % self.state_every == 0
+        truth = self._truth()
+        streams = truth is not None or self.out.listened(*STREAMS) or (slow and self.out.listened(*SLOW))
+        if streams or slow or self._generation() != self._state_gen:  # else: nothing to snapshot
+            self._publish_state(due=slow)
+            if streams:  # what it says, stamped with its time (not the moment it is sent)
+                publish_streams(self.out, self._snap, truth, slow)
         if n % self.timing_every == 0:
             self._publish_timing()
+
+    def _truth(self) -> Any:
+        """The simulation's ground truth, if simulated and someone listens (else None)."""
+        if self._sim is not None and self.out.listened(P.SIM_TRUTH):
+            return self._sim.truth()
+        return None
 
     def _publish_timing(self) -> None:
         t = loop_timing(self.pacer.stats())
@@ -487,3 +367,4 @@ class RobotNode:
         for obj in (self._queryable, self._info_queryable, self._servo_sub, self._live_sub, self.alive):
             with contextlib.suppress(zenoh.ZError):
                 obj.undeclare()
+        self.out.close()

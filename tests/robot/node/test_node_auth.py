@@ -11,9 +11,12 @@ sender. Oversized, deeply nested and malformed payloads are refused with the rea
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import itertools
 import json
 import socket
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -25,13 +28,13 @@ import numpy as np
 import pytest
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812
-from pneuma.robot.model.params import NOMINAL
+from pneuma.robot.model.params import NOMINAL, RobotParams
 from pneuma.robot.node import credential as C  # noqa: N812
 from pneuma.robot.node.auth import Signer
 from pneuma.robot.node.config import client_config, robot_config
 from pneuma.robot.node.node import RobotNode
-from pneuma.robot.runtime.core import RobotCore
 from pneuma.robot.runtime.loop import Pacer
+from pneuma.robot.runtime.supervisor import Supervisor
 from pneuma.sim.robot_io import SimIO
 
 ROBOT = "arm1"
@@ -58,8 +61,11 @@ class Heard:
     cond: threading.Condition = field(default_factory=threading.Condition)
 
     def __call__(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        if key == k(P.PIVOT_SERVO_JP):  # what peers send the robot (megabytes, some of them)
+            return
         with self.cond:
-            self.msgs.append((str(sample.key_expr), json.loads(sample.payload.to_bytes())))
+            self.msgs.append((key, json.loads(sample.payload.to_bytes())))
             self.cond.notify_all()
 
     def on(self, suffix: str) -> list[Any]:
@@ -81,11 +87,11 @@ class Heard:
 class Rig:
     """The robot (node + runtime, ticked by hand) and two peers: the commander and a stranger."""
 
-    def __init__(self, home: Path) -> None:
-        endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    def __init__(self, home: Path, params: RobotParams = NOMINAL) -> None:
+        endpoint = self.endpoint = f"tcp/127.0.0.1:{_free_port()}"
         self.robot_session = zenoh.open(robot_config(listen=endpoint))
-        self.io = SimIO(NOMINAL)
-        self.core = RobotCore(self.io, NOMINAL)
+        self.io = SimIO(params)
+        self.core = Supervisor(self.io, params)
         self.credential = C.issue(home / "commander.key", ROBOT)
         self.node = RobotNode(self.core, ROBOT, self.robot_session, Pacer(1.0 / DT), self.credential)
         self.commander = zenoh.open(client_config(endpoint))
@@ -152,6 +158,10 @@ def rig(tmp_path: Path) -> Iterator[Rig]:
         yield r
     finally:
         r.close()
+
+
+SLOW_WATCHDOG = dataclasses.replace(NOMINAL, safety=dataclasses.replace(NOMINAL.safety, servo_timeout_s=1.0))
+"""A 1 s servo timeout: the stream's holder keeps it across this shared host's stalls."""
 
 
 def _servo(seq: Any, position: list[Any]) -> bytes:
@@ -229,14 +239,14 @@ def test_a_strangers_setpoints_are_dropped_and_the_arm_stays(rig: Rig) -> None:
     s = rig.core.snapshot()
     assert s.mode == P.Mode.PIVOT
     sp = s.pivot_setpoint
-    assert sp is None or abs(float(sp[2]) - p0[2]) < 1e-4, sp
+    assert sp is None or abs(float(sp[2]) - p0[2]) < 1e-7, sp
     near = [p0[0], p0[1], p0[2] + 0.01, p0[3]]
     rig.servo(rig.commander, _servo(0, near), rig.signer)
     deadline = time.monotonic() + WAIT_S
     while True:
         rig.tick(5)
         sp = rig.core.snapshot().pivot_setpoint
-        if sp is not None and float(sp[2]) - p0[2] > 1e-3:
+        if sp is not None and float(sp[2]) - p0[2] > 1e-6:  # on its way (accelerating) to +10 mm
             break
         assert time.monotonic() < deadline, "the commander's setpoint never moved the pivot setpoint"
     n0 = len(rig.heard.on(P.EVENTS))
@@ -287,14 +297,26 @@ def test_oversized_nested_and_malformed_input_is_refused_with_the_reason(rig: Ri
     assert "servo_jp: 5000000 bytes, more than the 4096" in ev["detail"]
 
 
-def test_another_sender_cannot_take_the_stream_from_its_holder(rig: Rig) -> None:
+def test_another_sender_cannot_take_the_stream_from_its_holder(tmp_path: Path) -> None:
     """The console streams (seq from 0); a script with the credential sends a setpoint with a far
     higher seq: dropped (the stream is the console's), and the console's next setpoint is taken.
-    Once the console has been silent for the servo timeout, the script may stream."""
+    Once the console has been silent for the servo timeout (1 s here), the script may stream."""
+    rig = Rig(tmp_path, SLOW_WATCHDOG)
+    try:
+        _holder_keeps_the_stream(rig)
+    finally:
+        rig.close()
+
+
+def _holder_keeps_the_stream(rig: Rig) -> None:
     p0 = rig.pivot_mode()
     script = Signer(rig.credential, "script:lab")
     rig.servo(rig.commander, _servo(0, p0), rig.signer)
     rig.servo(rig.commander, _servo(1, p0), rig.signer)
+    deadline = time.monotonic() + WAIT_S
+    while rig.node.stream_holder != "console-test":
+        assert time.monotonic() < deadline, "the console's stream never reached the node"
+        time.sleep(0.005)
     rig.servo(rig.stranger, _servo(10**15, [p0[0] + 0.1, *p0[1:]]), script)
     ev = rig.heard.wait(P.EVENTS, lambda d: d["kind"] == "dropped" and "script:lab" in d["detail"])
     assert "the stream is console-test's" in ev["detail"]
@@ -302,10 +324,14 @@ def test_another_sender_cannot_take_the_stream_from_its_holder(rig: Rig) -> None
     rig.servo(rig.commander, _servo(2, p0), rig.signer)
     time.sleep(0.2)
     assert rig.node.dropped == n, "the holder's next setpoint was dropped"
-    time.sleep(NOMINAL.safety.servo_timeout_s + 0.05)
+    time.sleep(SLOW_WATCHDOG.safety.servo_timeout_s + 0.05)
+    assert rig.node.stream_holder is None  # silent for the timeout: nobody's
     rig.servo(rig.stranger, _servo(0, p0), script)
-    time.sleep(0.2)
-    assert rig.node.dropped == n, "after the holder's silence the stream could not be taken"
+    deadline = time.monotonic() + WAIT_S
+    while rig.node.stream_holder != "script:lab":
+        assert time.monotonic() < deadline, "after the holder's silence the stream could not be taken"
+        time.sleep(0.005)
+    assert rig.node.dropped == n
 
 
 class FakePacer:
@@ -357,11 +383,38 @@ def test_timing_is_published_and_in_info_and_falling_behind_is_an_event(rig: Rig
     assert kinds.count("loop_behind") == 1 and kinds.count("loop_recovered") == 1
 
 
+BIG_SENDER = """
+import sys, time, zenoh
+from pneuma.robot.node.auth import Signer
+from pneuma.robot.node.config import client_config
+from pneuma.robot.node.credential import load
+endpoint, path, key = sys.argv[1:4]
+signer = Signer(load(path), "console-test")
+s = zenoh.open(client_config(endpoint))
+time.sleep(0.5)
+big = b'{"seq": 1, "position": [' + b"0.0, " * 1_000_000 + b"0.0]}"
+print(len(big), flush=True)
+for line in sys.stdin:  # one 5 MB put per line the test writes
+    s.put(key, big, attachment=signer.attachment(key, big), congestion_control=zenoh.CongestionControl.BLOCK)
+    print("sent", flush=True)
+s.close()
+"""
+
+
 def test_a_5_mb_setpoint_does_not_stall_the_loop(rig: Rig) -> None:
     """A paced 1 kHz loop (a tick that only notes the time) beside the node: three 5 MB servo_jp
-    messages (a million-element position, signed) are dropped unread, with events, and no gap
-    between the loop's ticks around them is longer than 200 ms (parsed, one stalled the loop
-    0.3-0.9 s; this shared host's own stalls reach tens of ms)."""
+    messages (a million-element position, signed) from another process are dropped unread, with
+    events, and no gap between the loop's ticks around them is longer than 200 ms (parsed, one
+    stalled the loop 0.3-0.9 s; this shared host's own stalls reach tens of ms)."""
+    assert rig.credential.path is not None
+    sender = subprocess.Popen(
+        [sys.executable, "-c", BIG_SENDER, rig.endpoint, str(rig.credential.path), k(P.PIVOT_SERVO_JP)],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert sender.stdin is not None and sender.stdout is not None
+    size = int(sender.stdout.readline())
     times: list[float] = []
     pacer = Pacer(1000.0)
     stop = threading.Event()
@@ -369,20 +422,72 @@ def test_a_5_mb_setpoint_does_not_stall_the_loop(rig: Rig) -> None:
     loop.start()
     try:
         time.sleep(0.3)
-        big = b'{"seq": 1, "position": [' + b"0.0, " * 1_000_000 + b"0.0]}"
-        n = rig.node.dropped
+        dropped0 = rig.node.dropped
         t0 = time.monotonic()
         for _ in range(3):
-            rig.servo(rig.commander, big, rig.signer)
-        rig.heard.wait(P.EVENTS, lambda d: d["kind"] == "dropped" and f"so far: {n + 3})" in d["detail"])
+            before = rig.node.dropped
+            sender.stdin.write("go\n")
+            sender.stdin.flush()
+            assert sender.stdout.readline().strip() == "sent"
+            deadline = time.monotonic() + WAIT_S
+            while rig.node.dropped == before:
+                assert time.monotonic() < deadline, "the 5 MB setpoint never reached the node"
+                time.sleep(0.005)
         t1 = time.monotonic()
         time.sleep(0.1)
     finally:
         stop.set()
         loop.join(timeout=2.0)
+        sender.stdin.close()
+        sender.wait(timeout=10)
+    assert rig.node.dropped - dropped0 == 3
     ticks = [t for t in times if t0 - 0.05 <= t <= t1 + 0.1]
     worst = max(b - a for a, b in itertools.pairwise(ticks))
-    print(f"5 MB servo_jp x3: longest gap between ticks {worst * 1e3:.1f} ms over {t1 - t0:.3f} s")
+    quiet = [t for t in times if t0 - 0.05 - (t1 - t0 + 0.15) <= t < t0 - 0.05]  # as long, before
+    base = max((b - a for a, b in itertools.pairwise(quiet)), default=0.0)
+    print(
+        f"5 MB servo_jp x3: longest gap between ticks {worst * 1e3:.1f} ms over {t1 - t0:.3f} s "
+        f"({base * 1e3:.1f} ms in as long before them)"
+    )
     assert worst < 0.2, f"the loop stalled {worst * 1e3:.0f} ms"
-    ev = rig.heard.on(P.EVENTS)[-1]
-    assert f"{len(big)} bytes, more than the 4096" in ev["detail"]
+    rig.heard.wait(P.EVENTS, lambda d: f"servo_jp: {size} bytes, more than the 4096" in d["detail"])
+
+
+MODELS: dict[str, type[P.Published]] = {
+    P.OPERATING_STATE: P.OperatingState,
+    P.ARM_MEASURED_JS: P.JointState,
+    P.ARM_SETPOINT_JS: P.JointState,
+    P.TOOL_MEASURED_CP: P.CartesianPose,
+    P.RCM_MEASURED_CP: P.RcmState,
+    P.FORCEPS_MEASURED_JS: P.JointState,
+    P.FORCEPS_MEASURED_CF: P.ForcepsWrench,
+    P.GRASP_MEASURED_CF: P.GraspTorque,
+    P.PRESSURES: P.Pressures,
+    P.SIM_TRUTH: P.SimTruth,
+    P.TIMING: P.Timing,
+    P.EVENTS: P.Event,
+}
+
+
+def test_what_is_published_fits_its_schema_and_nothing_is_built_for_nobody(rig: Rig) -> None:
+    """With a subscriber on every key, one state period of publications gives every key, each
+    message valid as its schema's (strict); with nobody subscribed, the streams are not built (their
+    seq stays) while the operating state still goes out at its rate."""
+    for n in range(rig.node.state_every):
+        rig.node.publish(n)
+    for suffix, model in MODELS.items():
+        if suffix == P.EVENTS:
+            continue
+        msgs = rig.heard.wait(suffix, lambda d: True) and rig.heard.on(suffix)
+        for d in msgs:
+            P.decode(model, json.dumps(d))
+    rig._sub.undeclare()
+    deadline = time.monotonic() + WAIT_S
+    while rig.node.out.listened(P.ARM_MEASURED_JS):
+        assert time.monotonic() < deadline, "the robot never saw its subscriber go"
+        time.sleep(0.01)
+    arm, state = rig.node.out.next_seq(P.ARM_MEASURED_JS), rig.node.out.next_seq(P.OPERATING_STATE)
+    for n in range(3 * rig.node.state_every):
+        rig.node.publish(n)
+    assert rig.node.out.next_seq(P.ARM_MEASURED_JS) == arm
+    assert rig.node.out.next_seq(P.OPERATING_STATE) == state + 3

@@ -16,8 +16,8 @@ from pneuma.robot.client.link import RobotLink
 from pneuma.robot.model.params import NOMINAL
 from pneuma.robot.node.credential import issue
 from pneuma.robot.node.node import RobotNode
-from pneuma.robot.runtime.core import RobotCore
 from pneuma.robot.runtime.loop import Pacer
+from pneuma.robot.runtime.supervisor import Supervisor
 from pneuma.sim.robot_io import SimIO
 
 ROBOT = "arm1"
@@ -25,13 +25,13 @@ DT = 1e-3
 
 
 @pytest.fixture
-def rig(tmp_path: Path) -> Iterator[tuple[RobotCore, RobotNode, RobotLink]]:
+def rig(tmp_path: Path) -> Iterator[tuple[Supervisor, RobotNode, RobotLink]]:
     conf = zenoh.Config()
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("listen/endpoints", "[]")
     session = zenoh.open(conf)
     io = SimIO(NOMINAL)
-    core = RobotCore(io, NOMINAL)
+    core = Supervisor(io, NOMINAL)
     credential = issue(tmp_path / "commander.key", ROBOT)
     node = RobotNode(core, ROBOT, session, Pacer(1.0 / DT), credential)  # not started: publishes when told
     link = RobotLink(session, ROBOT, "test", credential)
