@@ -48,7 +48,9 @@ class ConsoleBench:
         return asdict(self)
 
 
-class _Up:
+class Up:
+    """``pneuma up`` started as a user would, with its own PNEUMA_HOME and free ports."""
+
     def __init__(self, home: str) -> None:
         self.port, self.zport = _free_port(), _free_port()
         env = dict(os.environ, PNEUMA_HOME=home, PYTHONUNBUFFERED="1")
@@ -70,6 +72,7 @@ class _Up:
             raise RuntimeError(f"pneuma up exited ({self.proc.wait()}) without printing its URLs")
         self.token = self.urls["operator"].split("token=", 1)[1]
         self.base = f"http://127.0.0.1:{self.port}"
+        self.zenoh_endpoint = f"tcp/127.0.0.1:{self.zport}"
 
     def call(self, method: str, path: str) -> Any:
         req = urllib.request.Request(
@@ -87,7 +90,7 @@ class _Up:
             self.proc.kill()
 
 
-def _scene_hz(up: _Up, seconds: float) -> tuple[float, float]:
+def _scene_hz(up: Up, seconds: float) -> tuple[float, float]:
     """Scene frames per second, and the robot's p99 loop lateness (ms) over the window."""
     a = up.call("GET", "/api/stats")["arm1"]
     t0 = time.monotonic()
@@ -98,7 +101,7 @@ def _scene_hz(up: _Up, seconds: float) -> tuple[float, float]:
     return hz, 1e3 * float(timing.get("lateness_p99_s", float("nan")))
 
 
-def _monitors(up: _Up, n: int, stop: threading.Event) -> list[threading.Thread]:
+def _monitors(up: Up, n: int, stop: threading.Event) -> list[threading.Thread]:
     from websockets.sync.client import connect
 
     def reader() -> None:
@@ -117,11 +120,11 @@ def run(repeats: int = 3, window_s: float = 5.0, monitors: int = 8, out: Any = p
     ready = []
     with tempfile.TemporaryDirectory(prefix="pneuma-bench-") as home:
         for i in range(max(1, repeats) - 1):  # the cold starts (the last start stays up for the rest)
-            up = _Up(home)
+            up = Up(home)
             ready.append(up.ready_s)
             out(f"  start {i + 1}: ready in {up.ready_s:.1f} s")
             up.stop()
-        up = _Up(home)
+        up = Up(home)
         ready.append(up.ready_s)
         out(f"  start {len(ready)}: ready in {up.ready_s:.1f} s")
         try:
