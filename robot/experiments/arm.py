@@ -44,11 +44,11 @@ def _pose(q1_deg: float, q2_deg: float) -> np.ndarray:
     return np.radians([0.0, q1_deg, q2_deg, 0.0, 0.0, 0.0])
 
 
-def _move_time_s(start: np.ndarray, goal: np.ndarray, minimum_s: float = MOVE_S) -> float:
+def _move_time_s(sup: Supervisor, start: np.ndarray, goal: np.ndarray, minimum_s: float = MOVE_S) -> float:
     """How long a smooth (3 s^2 - 2 s^3) joint move from ``start`` to ``goal`` takes to stay within
     the joints' speed and acceleration limits (its peaks: 1.5 and 6 times the distance over T,
-    T^2), at least ``minimum_s``."""
-    lim = NOMINAL.arm.limits
+    T^2), at least ``minimum_s``. (The joint stream is a direct servo: it limits no speed.)"""
+    lim = sup.p.arm.limits
     d = np.abs(goal - start)
     t_speed = float(np.max(1.5 * d / np.asarray(lim.qd_max_rad_s)))
     t_accel = float(np.max(np.sqrt(6.0 * d / np.asarray(lim.qdd_max_rad_s2))))
@@ -74,7 +74,7 @@ def _yaw_step(
     """From the joint setpoint ``start``: a smooth move to ``q``, a settle, then q0 stepped by
     ``step_rad``, all through the joint stream. Returns the response: t from the step (s) and the
     encoder's q0 minus ``q[0]`` (rad)."""
-    move_s = _move_time_s(start, q)
+    move_s = _move_time_s(sup, start, q)
     n_step = round((move_s + SETTLE_S) / sup.dt_s)
     k0 = round(sup.time_s / sup.dt_s) + 1  # the first tick of the run
     stepped = q.copy()
@@ -101,11 +101,6 @@ def _yaw_steps(
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """In joint mode, at each pose in turn: move there, settle, step q0 by ``step_rad``
     (:func:`_yaw_step`); the responses, pose by pose."""
-    if step_rad > NOMINAL.safety.arm_servo_jump_max_rad:
-        raise RobotRefusedError(
-            f"a q0 step of {math.degrees(step_rad):.1f} deg is more than the robot's joint stream takes "
-            f"as one setpoint ({STEP_MAX_DEG:.0f} deg)"
-        )
     check(sup.set_mode(Mode.JOINT), "joint mode")
     out = []
     start = sup.arm.q_cmd.copy()
@@ -231,7 +226,7 @@ def _register_at_trocar(sup: Supervisor, progress: Progress) -> np.ndarray:
     q_at = sol.ik.joints_rad
     check(sup.set_mode(Mode.JOINT), "joint mode")
     start = sup.arm.q_cmd.copy()
-    move_s = _move_time_s(start, q_at)
+    move_s = _move_time_s(sup, start, q_at)
     t0 = sup.time_s
     run(
         sup,
