@@ -1,13 +1,9 @@
-"""Discrete filters used by the controllers (vectorised over joints)."""
+"""Discrete filters of one signal, on plain floats (the grasper's loops). The arm and the forceps
+controllers run the same filters per joint in their compiled steps (:mod:`pneuma.robot.control.kernels`)."""
 
 from __future__ import annotations
 
 import math
-
-import numpy as np
-from numpy.typing import NDArray
-
-F64 = NDArray[np.float64]
 
 
 def lowpass_alpha(cutoff_hz: float, dt_s: float) -> float:
@@ -19,17 +15,17 @@ def lowpass_alpha(cutoff_hz: float, dt_s: float) -> float:
 class LowPass:
     """y += alpha (x - y); starts at the first input."""
 
-    def __init__(self, cutoff_hz: float, dt_s: float, n: int) -> None:
+    def __init__(self, cutoff_hz: float, dt_s: float) -> None:
         self.alpha = lowpass_alpha(cutoff_hz, dt_s)
-        self.y = np.zeros(n)
+        self.y = 0.0
         self._primed = False
 
-    def __call__(self, x: F64) -> F64:
+    def __call__(self, x: float) -> float:
         if not self._primed:
-            self.y = np.array(x, dtype=float)
+            self.y = float(x)
             self._primed = True
         else:
-            self.y += self.alpha * (np.asarray(x) - self.y)
+            self.y += self.alpha * (x - self.y)
         return self.y
 
     def reset(self) -> None:
@@ -37,18 +33,16 @@ class LowPass:
 
 
 class Differentiator:
-    """Filtered derivative: (x_k - x_{k-1}) / dt through a first-order low-pass."""
+    """Filtered derivative: (x_k - x_{k-1}) / dt through a first-order low-pass (0 at the first)."""
 
-    def __init__(self, cutoff_hz: float, dt_s: float, n: int) -> None:
+    def __init__(self, cutoff_hz: float, dt_s: float) -> None:
         self.dt_s = dt_s
-        self.lp = LowPass(cutoff_hz, dt_s, n)
-        self.prev: F64 | None = None
-        self.n = n
+        self.lp = LowPass(cutoff_hz, dt_s)
+        self.prev: float | None = None
 
-    def __call__(self, x: F64) -> F64:
-        x = np.asarray(x, dtype=float)
-        raw = np.zeros(self.n) if self.prev is None else (x - self.prev) / self.dt_s
-        self.prev = x.copy()
+    def __call__(self, x: float) -> float:
+        raw = 0.0 if self.prev is None else (x - self.prev) / self.dt_s
+        self.prev = float(x)
         return self.lp(raw)
 
     def reset(self) -> None:
@@ -59,16 +53,16 @@ class Differentiator:
 class PI:
     """u = Kp e + integral(Ki e dt), the integral clamped to +/- ``limit`` (anti-windup)."""
 
-    def __init__(self, Kp: F64 | float, Ki: F64 | float, dt_s: float, n: int, limit: float) -> None:
-        self.Kp = np.broadcast_to(np.asarray(Kp, dtype=float), (n,)).copy()
-        self.Ki = np.broadcast_to(np.asarray(Ki, dtype=float), (n,)).copy()
+    def __init__(self, Kp: float, Ki: float, dt_s: float, limit: float) -> None:
+        self.Kp = float(Kp)
+        self.Ki = float(Ki)
         self.dt_s = dt_s
         self.limit = limit
-        self.i = np.zeros(n)
+        self.i = 0.0
 
-    def __call__(self, e: F64) -> F64:
-        self.i = np.clip(self.i + self.Ki * e * self.dt_s, -self.limit, self.limit)
+    def __call__(self, e: float) -> float:
+        self.i = min(max(self.i + self.Ki * e * self.dt_s, -self.limit), self.limit)
         return self.Kp * e + self.i
 
     def reset(self) -> None:
-        self.i[:] = 0.0
+        self.i = 0.0

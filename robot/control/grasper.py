@@ -9,7 +9,7 @@
 from __future__ import annotations
 
 import numpy as np
-from pneuma.robot.control.actuation import bellows_force, grasper_closing_force, to_volts
+from pneuma.robot.control.actuation import CENTRE_V, V_MAX, V_MIN, areas, bellows_force
 from pneuma.robot.control.filters import PI, Differentiator, LowPass
 from pneuma.robot.model import grasper as gm
 from pneuma.robot.model.params import NOMINAL, RobotParams
@@ -31,9 +31,10 @@ class SlaveController:
         self.p = params
         self.dt_s = dt_s
         self.Kpp, self.Kdp = g.Kpp_per_s, g.Kdp_1
-        self.vel_pi = PI(g.Kpv_n_s_per_m, g.Kiv_n_per_m, dt_s, 1, VELOCITY_PI_LIMIT_N)
-        self.force_pi = PI(g.Kpf_v_per_n, g.Kif_v_per_n_s, dt_s, 1, PI_LIMIT_V)
-        self.velocity = Differentiator(g.master_filter_hz, dt_s, 1)
+        self.vel_pi = PI(g.Kpv_n_s_per_m, g.Kiv_n_per_m, dt_s, VELOCITY_PI_LIMIT_N)
+        self.force_pi = PI(g.Kpf_v_per_n, g.Kif_v_per_n_s, dt_s, PI_LIMIT_V)
+        self.velocity = Differentiator(g.master_filter_hz, dt_s)
+        self._areas = areas(params.pneumatics.grasper.slave)
         self.c = params.dynamics.grasper.slave_viscosity_n_s_per_m
         self.viscosity_compensation = viscosity_compensation
         self.ref_prev: float | None = None
@@ -50,17 +51,18 @@ class SlaveController:
 
     def step(self, x_s_m: float, p_gauge: F64, x_sr_m: float) -> float:
         """Valve voltage for the piston reference ``x_sr_m`` (closing positive), eq. (13)."""
-        v = float(self.velocity(np.array([x_s_m]))[0])
+        v = self.velocity(x_s_m)
         ref_dot = 0.0 if self.ref_prev is None else (x_sr_m - self.ref_prev) / self.dt_s
         self.ref_prev = x_sr_m
         e = x_sr_m - x_s_m
         v_ref = self.Kpp * e + self.Kdp * (ref_dot - v)  # G_P: PD, output a velocity
-        f_ref = float(self.vel_pi(np.array([v_ref - v]))[0])  # G_V: PI, output a force
-        f = grasper_closing_force(p_gauge, self.p)
-        drive = float(self.force_pi(np.array([f_ref - f]))[0])  # G_F: PI, output volts
+        f_ref = self.vel_pi(v_ref - v)  # G_V: PI, output a force
+        aa, ab = self._areas  # the closing force, as actuation.grasper_closing_force
+        f = float(ab * p_gauge[9, 1] - aa * p_gauge[9, 0])
+        drive = self.force_pi(f_ref - f)  # G_F: PI, output volts
         self._estimate(x_s_m, v, f)
         # closing force comes from the rod-end chamber: below the 5 V centre (layout: rod pulled)
-        return float(to_volts(-drive))
+        return min(max(CENTRE_V + -drive, V_MIN), V_MAX)  # actuation.to_volts
 
     def _estimate(self, x_s_m: float, v: float, f: float) -> None:
         """Grasp torque, eq. (21): tau_ext = J_s (f - c x_s'); eq. (20) without the viscosity."""
@@ -78,8 +80,8 @@ class MasterController:
     def __init__(self, params: RobotParams = NOMINAL, dt_s: float = 1e-3) -> None:
         g = params.gains.grasper
         self.p = params
-        self.pi = PI(g.Kpb_v_per_n, g.Kib_v_per_n_s, dt_s, 1, PI_LIMIT_V)
-        self.x_m_filter = LowPass(g.master_filter_hz, dt_s, 1)
+        self.pi = PI(g.Kpb_v_per_n, g.Kib_v_per_n_s, dt_s, PI_LIMIT_V)
+        self.x_m_filter = LowPass(g.master_filter_hz, dt_s)
         m = params.grasper.master
         self.F_max_n = m.bellows_max_pressure_pa * gm.bellows_area_m2(m)
         self.beta = g.beta_default_1
@@ -92,7 +94,7 @@ class MasterController:
 
     def filtered_x_m(self, x_m_m: float) -> float:
         """The low-pass filtered bellows displacement that drives the slave (seed 001 section 6)."""
-        return float(self.x_m_filter(np.array([x_m_m]))[0])
+        return self.x_m_filter(x_m_m)
 
     def step(self, x_m_m: float, p_gauge: F64, tau_ext_nm: float) -> float:
         """Valve voltage of the bellows for displaying beta * tau_ext on the handle."""
@@ -100,7 +102,7 @@ class MasterController:
         F_ref = gm.bellows_force_for_torque(x_m_m, self.tau_m_ref_nm, self.p.grasper.master)  # eq. (2)
         self.F_ref_n = min(max(F_ref, 0.0), self.F_max_n)  # the bellows withstands 0.1 MPa
         F = bellows_force(p_gauge, self.p)
-        return float(to_volts(float(self.pi(np.array([self.F_ref_n - F]))[0])))
+        return min(max(CENTRE_V + self.pi(self.F_ref_n - F), V_MIN), V_MAX)  # actuation.to_volts
 
     def displayed_torque_nm(self, x_m_m: float, p_gauge: F64) -> float:
         """Handle torque from the measured bellows force, eq. (2) (as seed 001 7.3 computes it)."""
