@@ -7,6 +7,7 @@ import dataclasses
 import signal
 import sys
 import threading
+import time
 from pathlib import Path
 
 from pneuma.robot.cli.common import (
@@ -62,15 +63,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import zenoh
+    from pneuma.robot.io import RobotIO
+    from pneuma.robot.io.device import DeviceIO
     from pneuma.robot.model.params import NOMINAL
     from pneuma.robot.node.config import DEFAULT_ENDPOINT, robot_config
     from pneuma.robot.node.credential import load_or_issue
     from pneuma.robot.node.node import RobotNode
     from pneuma.robot.protocol import Instrument, check_robot_id
-    from pneuma.robot.runtime.core import RobotCore
-    from pneuma.robot.runtime.device_io import DeviceIO
-    from pneuma.robot.runtime.io import SimIO
     from pneuma.robot.runtime.loop import Pacer
+    from pneuma.robot.runtime.supervisor import Supervisor
+    from pneuma.sim.robot_io import SimIO
 
     try:
         check_robot_id(args.id)
@@ -99,9 +101,14 @@ def run(args: argparse.Namespace) -> int:
                 raise ParameterError(f"{flag} {value} outside [5, 500]")
             safety = dataclasses.replace(safety, **{name: value / 1e3})
     params = dataclasses.replace(NOMINAL, safety=safety)
-    io: SimIO | DeviceIO = DeviceIO(session, args.id) if args.io == "device" else SimIO(params)
-    core = RobotCore(
-        io, params, instrument=Instrument(args.instrument), rate_hz=args.rate_hz, calibrations=calibrations
+    io: RobotIO = DeviceIO(session, args.id) if args.io == "device" else SimIO(params)
+    core = Supervisor(
+        io,
+        params,
+        instrument=Instrument(args.instrument),
+        rate_hz=args.rate_hz,
+        calibrations=calibrations,
+        clock=time.monotonic,  # the pacer ticks on it too
     )
     node = RobotNode(core, args.id, session, pacer, credential, publish_hz=args.publish_hz)
     stop = threading.Event()

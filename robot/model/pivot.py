@@ -103,6 +103,86 @@ def pivot_limit_violations(pivot: PivotPose, limits: PivotParams = NOMINAL.pivot
     return out
 
 
+def depth_window_m(limits: PivotParams = NOMINAL.pivot) -> tuple[float, float]:
+    """The one depth window of a pivot setpoint: from withdrawn (the tip back at the RCM) to the
+    deepest insertion, m. Between its low end and the minimum of ``depth_range_m`` only the
+    insertion moves (:func:`limit_pivot`)."""
+    return limits.withdrawn_depth_m, limits.depth_range_m[1]
+
+
+def setpoint_violations(pivot: PivotPose, limits: PivotParams = NOMINAL.pivot) -> list[str]:
+    """Which limits a pivot *setpoint* breaks: the yaw, pitch and roll ranges, the cone, and the
+    depth window of :func:`depth_window_m` (a setpoint may be shallower than pivoting allows: there
+    only the depth moves). Empty when the setpoint is allowed."""
+    out = [v for v in pivot_limit_violations(pivot, limits) if not v.startswith("depth")]
+    lo, hi = depth_window_m(limits)
+    if not lo <= pivot.depth_m <= hi:
+        out.append(f"depth {pivot.depth_m * 1000:.1f} mm outside [{lo * 1000:.0f}, {hi * 1000:.0f}] mm")
+    return out
+
+
+@dataclass(frozen=True)
+class LimitedPivot:
+    """A pivot setpoint brought into the limits, with what was changed (empty: nothing)."""
+
+    position: Vec
+    """[yaw, pitch, depth, roll] (rad, rad, m, rad)."""
+    notes: tuple[str, ...]
+
+    @property
+    def note(self) -> str:
+        return "; ".join(self.notes)
+
+
+def limit_pivot(
+    target: Vec | list[float], limits: PivotParams = NOMINAL.pivot, current: Vec | None = None
+) -> LimitedPivot:
+    """The one pivot limit (robot and console alike): clamp yaw, pitch and roll into their ranges,
+    scale yaw and pitch together onto the cone, clamp the depth into :func:`depth_window_m`; and,
+    given the ``current`` setpoint, while either is shallower than the minimum pivoting depth
+    (``depth_range_m[0]``) only the depth follows: yaw, pitch and roll stay at ``current``'s."""
+    out = np.array(target, dtype=float)
+    if out.shape != (4,) or not np.all(np.isfinite(out)):
+        raise ValueError(f"a pivot setpoint is 4 finite numbers [yaw, pitch, depth, roll], got {target!r}")
+    notes = []
+    for i, (lo, hi), name in (
+        (0, limits.yaw_range_rad, "yaw"),
+        (1, limits.pitch_range_rad, "pitch"),
+        (3, limits.roll_range_rad, "roll"),
+    ):
+        if not lo <= out[i] <= hi:
+            notes.append(f"{name} {out[i]:.3f} rad clamped to [{lo:.3f}, {hi:.3f}]")
+            out[i] = min(max(out[i], lo), hi)
+    cone = cone_angle_rad(PivotPose.from_array(out))
+    if cone > limits.cone_half_angle_rad:
+        # yaw and pitch scaled together onto the cone, by bisection: the cone angle is monotone in
+        # the scale, not proportional to it
+        lo_k, hi_k = 0.0, 1.0
+        for _ in range(40):
+            k = 0.5 * (lo_k + hi_k)
+            if math.acos(math.cos(k * out[0]) * math.cos(k * out[1])) > limits.cone_half_angle_rad:
+                hi_k = k
+            else:
+                lo_k = k
+        out[0] *= lo_k
+        out[1] *= lo_k
+        notes.append(
+            f"shaft {math.degrees(cone):.1f} deg brought inside the "
+            f"{math.degrees(limits.cone_half_angle_rad):.0f} deg cone"
+        )
+    d_lo, d_hi = depth_window_m(limits)
+    if not d_lo <= out[2] <= d_hi:
+        notes.append(f"depth {out[2] * 1000:.1f} mm clamped to [{d_lo * 1000:.0f}, {d_hi * 1000:.0f}] mm")
+        out[2] = min(max(out[2], d_lo), d_hi)
+    if current is not None and min(out[2], current[2]) < limits.depth_range_m[0]:
+        if not np.allclose(out[[0, 1, 3]], current[[0, 1, 3]], atol=1e-9):
+            notes.append(
+                f"pivoting needs {limits.depth_range_m[0] * 1000:.0f} mm of insertion: only the depth follows"
+            )
+        out[[0, 1, 3]] = current[[0, 1, 3]]
+    return LimitedPivot(out, tuple(notes))
+
+
 def cone_angle_rad(pivot: PivotPose) -> float:
     """Angle between the shaft and the zero-pivot axis (+y): acos(cos(yaw) cos(pitch))."""
     return math.acos(max(-1.0, min(1.0, math.cos(pivot.yaw_rad) * math.cos(pivot.pitch_rad))))

@@ -30,6 +30,8 @@ class Mode(StrEnum):
     """Follow streamed pivot setpoints about the registered RCM."""
     TELEOP = "teleop"
     """The instrument (forceps or grasper) follows the master handle."""
+    JOINT = "joint"
+    """The arm follows a streamed joint setpoint directly (servo_jp in joint space)."""
 
 
 class Instrument(StrEnum):

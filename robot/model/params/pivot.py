@@ -31,6 +31,12 @@ class PivotParams:
         "45 mm minimum from the RCM, as the dVRK requires before Cartesian motion; "
         "180 mm maximum insertion, within the arm's reach at every pivot in the cone",
     )
+    withdrawn_depth_m: float = param(
+        0.0,
+        "the shallowest depth setpoint: the tip back at the RCM, where it was registered (a pose the "
+        "operator saw the tool in); above it the tip would go where nobody checked. Between here and "
+        "the minimum of depth_range_m only the insertion moves",
+    )
     roll_range_rad: tuple[float, ...] = param(_deg(-90, 90), "not given: J5 range with margin")
     cone_half_angle_rad: float = param(
         30 * _DEG,

@@ -33,6 +33,41 @@ class SafetyParams:
     still_time_s: float = param(0.2, "... over this long")
     pivot_rate_rad_s: float = param(0.6, "yaw, pitch and roll setpoints move at most this fast")
     insertion_rate_m_s: float = param(0.05, "the depth setpoint moves at most this fast")
+    pivot_accel_rad_s2: float = param(
+        2.0,
+        "yaw, pitch and roll setpoints accelerate at most this much: the joint goals the inverse "
+        "kinematics makes of them then stay within the joints' 3 rad/s^2, so the joint limiting "
+        "never bends the path off the RCM (the 15 deg, 0.2 Hz pivot of seed 002 4.3 needs 0.41)",
+    )
+    insertion_accel_m_s2: float = param(0.2, "the depth setpoint accelerates at most this much")
+    vent_withdrawn_tolerance_m: float = param(
+        0.005,
+        "venting needs no confirmation with the tool's tip within this of the withdrawn end of the "
+        "depth window (PivotParams.withdrawn_depth_m): out of the patient, at the trocar",
+    )
+    arm_servo_jump_max_rad: float = param(
+        math.radians(20.0),
+        "a streamed arm joint setpoint moves no joint further than this from the one before: the "
+        "tracking-error threshold, so a step never starts where the watchdog sees a failed drive "
+        "(seed 002 4.1-4.2 steps the yaw by 10 deg)",
+    )
+    forceps_servo_jump_max_rad: float = param(
+        math.radians(15.0),
+        "a streamed forceps setpoint moves no joint further than this from the one before: seed 000 "
+        "4.1's 60 deg 0.5 Hz sinusoid streamed at 20 Hz (the slowest stream the servo watchdog keeps) "
+        "moves 9.4 deg between setpoints, its staircase 1 deg a step",
+    )
+    forceps_squeeze_rad: float = param(
+        math.radians(10.0),
+        "the opening setpoint q3 may go this far past closed, so the jaws squeeze what they hold "
+        "(seed 000 4.2 closes the opening sinusoid to -10 deg on its grasp jig)",
+    )
+    grasp_servo_jump_max_m: float = param(
+        0.5e-3,
+        f"a streamed slave piston setpoint moves at most this from the one before: {SEED_GRASPER} "
+        "7.2's first step onto the sensor (0.2 mm before the contact to 0.05 mm past it) with "
+        "margin, a quarter of the 1.84 mm stroke",
+    )
     forceps_rate_rad_s: float = param(
         1.0,
         "forceps joint setpoints move at most this fast (seed 000 tracks 60 deg at 0.5 Hz: 3.3 rad/s peak)",
