@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from pneuma.robot.control import kernels as K  # noqa: N812  (as the controllers read it)
 
 F64 = NDArray[np.float64]
 
@@ -31,25 +32,13 @@ def limit_motion(
     there. The goal's own velocity is fed forward, so a goal moving within the limits (the pivot
     servo's joint goal) is followed without lag; the closing motion scales all joints together, so
     toward a still goal the path is the straight line in joint space."""
-    gv = np.zeros_like(q) if goal_qd is None else goal_qd
-    delta = goal - q
-    e = delta - gv * dt  # what is left once the goal's own motion of this tick is followed
-    v_close = e / dt
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        v_stop = np.sqrt(2.0 * a_max * np.abs(e))
-        ratio = np.where(np.abs(v_close) > 0, v_stop / np.abs(v_close), np.inf)
-    v_des = gv + v_close * min(1.0, float(np.min(ratio)))
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        ratio_v = np.where(np.abs(v_des) > 0, v_max / np.abs(v_des), np.inf)
-    v_des = v_des * min(1.0, float(np.min(ratio_v)))
-    dv = v_des - qd
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        ratio_a = np.where(np.abs(dv) > 0, a_max * dt / np.abs(dv), np.inf)
-    v = qd + dv * min(1.0, float(np.min(ratio_a)))
-    q_new = q + v * dt
-    # never pass the goal (the step that would lands on it, at the goal's speed)
-    passed = (np.sign(goal - q_new) != np.sign(delta)) & (delta != 0)
-    return np.where(passed, goal, q_new), np.where(passed, gv, v)
+    q, qd, goal = (np.ascontiguousarray(x, dtype=float) for x in (q, qd, goal))
+    gv = np.zeros_like(q) if goal_qd is None else np.ascontiguousarray(goal_qd, dtype=float)
+    v_max, a_max = np.ascontiguousarray(v_max, dtype=float), np.ascontiguousarray(a_max, dtype=float)
+    q_new, v = np.empty_like(q), np.empty_like(q)
+    # per tick, twice (the pivot servo's goal, the arm's setpoint): compiled, element by element
+    K.limit_motion(q, qd, goal, v_max, a_max, float(dt), gv, q_new, v)
+    return q_new, v
 
 
 def as_setpoint(value: object, n: int, what: str) -> F64:
