@@ -8,7 +8,6 @@ robot refusal, 422 bad input), so the API and the panel report the same reasons.
 from __future__ import annotations
 
 import dataclasses
-import math
 import threading
 import time
 from collections.abc import Callable
@@ -28,9 +27,6 @@ from pneuma.server.access.tokens import Identity, TokenStore
 from pneuma.server.bridge import Bridge, RobotLink
 from pneuma.server.recordings import RecordingRefusedError, Recordings
 
-WITHDRAWN_M = 0.010
-"""Pivot setpoints may put the tip up to 10 mm outside the RCM (withdrawn from the trocar); between
-there and the minimum depth only the insertion moves."""
 LEASE_FREE_VERBS = frozenset({"estop"})
 """Any operator may stop any robot, lease or not."""
 
@@ -231,15 +227,8 @@ class Console:
             self.audit.append(who.name, robot_id, "pivot", False, lease.reason, payload=body, via=via)
             raise ConflictError(lease.reason)
         limits = pivot_params(link.info)
-        bad = [
-            v
-            for v in pv.pivot_limit_violations(pv.PivotPose(*setpoint.as_list()), limits)
-            if not v.startswith("depth")
-        ]
-        # below the minimum depth the robot moves only the insertion (from the RCM in, or out to it)
-        lo, hi = -WITHDRAWN_M, limits.depth_range_m[1]
-        if not lo <= setpoint.depth_m <= hi:
-            bad.append(f"depth {setpoint.depth_m * 1e3:.1f} mm outside [{lo * 1e3:.0f}, {hi * 1e3:.0f}] mm")
+        # the robot's own setpoint limits (robot/model/pivot.py): the box, the cone, the depth window
+        bad = pv.setpoint_violations(pv.PivotPose(*setpoint.as_list()), limits)
         if bad:
             why = "pivot setpoint outside the limits: " + "; ".join(bad)
             self.audit.append(who.name, robot_id, "pivot", False, why, payload=body, via=via)
@@ -313,19 +302,6 @@ def _setpoint(v: list[float]) -> P.PivotSetpoint:
 
 
 def clamp_pivot(v: list[float], limits: PivotParams) -> list[float]:
-    """Into the box, then into the cone (scaling yaw and pitch together)."""
-    out = list(v)
-    for i, (lo, hi) in (
-        (0, limits.yaw_range_rad),
-        (1, limits.pitch_range_rad),
-        (2, (-WITHDRAWN_M, limits.depth_range_m[1])),
-        (3, limits.roll_range_rad),
-    ):
-        out[i] = min(max(out[i], lo), hi)
-    cone = limits.cone_half_angle_rad * 0.999
-    for _ in range(30):
-        if math.acos(max(-1.0, min(1.0, math.cos(out[0]) * math.cos(out[1])))) <= cone:
-            break
-        out[0] *= 0.97
-        out[1] *= 0.97
-    return out
+    """Into the robot's pivot limits: the box, the cone and the depth window (the one limit
+    function the robot applies, :func:`pneuma.robot.model.pivot.limit_pivot`)."""
+    return [float(x) for x in pv.limit_pivot(v, limits).position]

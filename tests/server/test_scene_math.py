@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from pneuma.robot.model import pivot as pv
 from pneuma.robot.model.params import NOMINAL
 from pneuma.robot.model.rotations import quat_wxyz, rot_seq
-from pneuma.server.console import WITHDRAWN_M, clamp_pivot
+from pneuma.server.console import clamp_pivot
 from pneuma.server.panel import pivot_from_point
 from pneuma.server.scene import cone_mesh, quat_to_matrix, urdf_cfg
 
@@ -36,16 +36,16 @@ def test_the_target_point_gives_back_the_pivot_that_put_the_tip_there(yaw, pitch
 @given(yaw=angles, pitch=angles, depth=st.floats(-0.5, 0.5), roll=st.floats(-3.0, 3.0))
 def test_clamped_pivots_lie_in_the_box_and_the_cone(yaw, pitch, depth, roll):
     """Whatever the operator drags to, the clamped setpoint is inside every pivot limit (depth may
-    be withdrawn to WITHDRAWN_M outside the RCM) and an allowed pose is left unchanged."""
+    be as shallow as the depth window's withdrawn end) and an allowed pose is left unchanged."""
     out = clamp_pivot([yaw, pitch, depth, roll], LIM)
     assert LIM.yaw_range_rad[0] <= out[0] <= LIM.yaw_range_rad[1]
     assert LIM.pitch_range_rad[0] <= out[1] <= LIM.pitch_range_rad[1]
-    assert -WITHDRAWN_M <= out[2] <= LIM.depth_range_m[1]
+    assert LIM.withdrawn_depth_m <= out[2] <= LIM.depth_range_m[1]
     assert LIM.roll_range_rad[0] <= out[3] <= LIM.roll_range_rad[1]
     assert pv.cone_angle_rad(pv.PivotPose(*out)) <= LIM.cone_half_angle_rad
     inside = pv.PivotPose(*out)
-    if not pv.pivot_limit_violations(inside, LIM):
-        assert clamp_pivot(out, LIM) == out
+    assert not pv.setpoint_violations(inside, LIM)
+    assert clamp_pivot(out, LIM) == out
 
 
 def test_urdf_configuration_maps_the_forceps_angles_to_the_jaws():
