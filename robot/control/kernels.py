@@ -410,6 +410,57 @@ def arm_step(
         volts[i] = _clip(s[AS_CENTRE_V] + drive, s[AS_V_MIN], s[AS_V_MAX])
 
 
+# ------------------------------------------------------------------------------ setpoint limiting
+@_jit
+def limit_motion(
+    q: F64,
+    qd: F64,
+    goal: F64,
+    v_max: F64,
+    a_max: F64,
+    dt: float,
+    goal_qd: F64,
+    q_out: F64,
+    qd_out: F64,
+) -> None:
+    """:func:`pneuma.robot.control.limits.limit_motion` element by element, into ``q_out``,
+    ``qd_out`` (``goal_qd`` zeros for a still goal): one tick from (q, qd) toward the goal within
+    the speed and acceleration limits, the closing motion scaled for all joints together."""
+    n = q.shape[0]
+    inf = np.inf
+    k_close = inf
+    for i in range(n):
+        e = (goal[i] - q[i]) - goal_qd[i] * dt
+        v_close = e / dt
+        if abs(v_close) > 0:
+            k_close = min(k_close, math.sqrt(2.0 * a_max[i] * abs(e)) / abs(v_close))
+    k_close = min(1.0, k_close)
+    v_des = np.empty(n)
+    k_v = inf
+    for i in range(n):
+        v_close = ((goal[i] - q[i]) - goal_qd[i] * dt) / dt
+        v_des[i] = goal_qd[i] + v_close * k_close
+        if abs(v_des[i]) > 0:
+            k_v = min(k_v, v_max[i] / abs(v_des[i]))
+    k_v = min(1.0, k_v)
+    k_a = inf
+    for i in range(n):
+        v_des[i] = v_des[i] * k_v
+        dv = v_des[i] - qd[i]
+        if abs(dv) > 0:
+            k_a = min(k_a, a_max[i] * dt / abs(dv))
+    k_a = min(1.0, k_a)
+    for i in range(n):
+        delta = goal[i] - q[i]
+        v = qd[i] + (v_des[i] - qd[i]) * k_a
+        q_new = q[i] + v * dt
+        # never pass the goal (the step that would lands on it, at the goal's speed)
+        if delta != 0 and _sign(goal[i] - q_new) != _sign(delta):
+            q_out[i], qd_out[i] = goal[i], goal_qd[i]
+        else:
+            q_out[i], qd_out[i] = q_new, v
+
+
 _warm = False
 
 
@@ -430,4 +481,5 @@ def warm_up() -> None:
         v6, p, v6, v6, False, False, v6, v6, True, np.zeros(7), True, True, True,
         np.ones((AC_ROWS, 6)), np.ones(AS_N), np.zeros((A_ROWS, 6)), np.zeros(2, dtype=np.bool_), np.zeros(6),
     )  # fmt: skip
+    limit_motion(v6, v6, v6, v6, v6, 1e-3, v6, np.zeros(6), np.zeros(6))
     _warm = True
