@@ -61,7 +61,7 @@ class PivotServo:
             [s.pivot_rate_rad_s, s.pivot_rate_rad_s, s.insertion_rate_m_s, s.pivot_rate_rad_s]
         )
         self.a_max = np.array(
-            [s.pivot_accel_rad_s2, s.pivot_accel_rad_s2, s.insertion_accel_m_s2, s.pivot_accel_rad_s2]
+            [s.pivot_accel_rad_s2, s.pivot_accel_rad_s2, s.insertion_accel_m_per_s2, s.pivot_accel_rad_s2]
         )
         q0 = np.array(q_start, dtype=float)
         self.cmd = self.pivot_of(q0)

@@ -39,7 +39,7 @@ class SafetyParams:
         "kinematics makes of them then stay within the joints' 3 rad/s^2, so the joint limiting "
         "never bends the path off the RCM (the 15 deg, 0.2 Hz pivot of seed 002 4.3 needs 0.41)",
     )
-    insertion_accel_m_s2: float = param(0.2, "the depth setpoint accelerates at most this much")
+    insertion_accel_m_per_s2: float = param(0.2, "the depth setpoint accelerates at most this much")
     vent_withdrawn_tolerance_m: float = param(
         0.005,
         "venting needs no confirmation with the tool's tip within this of the withdrawn end of the "
