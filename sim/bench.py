@@ -2,6 +2,13 @@
 
 - ``sim_rtf``: simulated seconds per wall second, whole robot (11 actuators), valves held at a fixed
   command, through the public :meth:`Plant.step` (sensors sampled every tick). Median of repeats.
+- ``lockstep_rtf``: the same with the robot's own runtime in the loop, as every experiment runs it:
+  the :class:`~pneuma.robot.runtime.supervisor.Supervisor` over :class:`~pneuma.sim.robot_io.SimIO`,
+  ENABLED in hold (the arm cascades and the forceps controller, the watchdogs and fault checks),
+  ticked in lockstep with the plant, no threads, no Zenoh. ``tick_us``: its wall time per tick,
+  ``plant_us`` the plant's share.
+- ``*_cpu``: the same by the thread's CPU time instead of the wall clock: what a core of its own
+  gives, on a host shared with other work (the wall-clock figures are what this run got).
 - ``step_us``: wall time of one kernel step (all 11 actuators), median.
 - ``bias_kpa``: a blocked cylinder chamber filled through a fully open valve, integrated at the
   plant's step and at a 1 us reference; the largest difference of the settled pressures, also for
@@ -29,6 +36,11 @@ REFERENCE_DT_S = 1e-6
 @dataclass(frozen=True)
 class SimBench:
     sim_rtf: float
+    sim_rtf_cpu: float
+    lockstep_rtf: float
+    lockstep_rtf_cpu: float
+    tick_us: float
+    plant_us: float
     step_us: float
     bias_kpa: float
     fill_bias_kpa: float
@@ -36,10 +48,16 @@ class SimBench:
     equilibrium_bias_kpa: float
     dt_s: float
     rtf_samples: tuple[float, ...]
+    lockstep_samples: tuple[float, ...]
 
     def as_dict(self) -> dict[str, object]:
         return {
             "sim_rtf": self.sim_rtf,
+            "sim_rtf_cpu": self.sim_rtf_cpu,
+            "lockstep_rtf": self.lockstep_rtf,
+            "lockstep_rtf_cpu": self.lockstep_rtf_cpu,
+            "tick_us": self.tick_us,
+            "plant_us": self.plant_us,
             "step_us": self.step_us,
             "bias_kpa": self.bias_kpa,
             "fill_bias_kpa": self.fill_bias_kpa,
@@ -47,6 +65,7 @@ class SimBench:
             "equilibrium_bias_kpa": self.equilibrium_bias_kpa,
             "dt_s": self.dt_s,
             "rtf_samples": list(self.rtf_samples),
+            "lockstep_samples": list(self.lockstep_samples),
         }
 
 
@@ -90,15 +109,16 @@ def run(
     u = np.full(N_ACT, 5.0)
     u[[0, 6, 9]] = (6.0, 5.5, 4.5)
     plant.step(u)  # compile
-    rtfs = []
+    rtfs, rtfs_cpu = [], []
     for k in range(repeats):
         plant.reset()
         n = round(sim_seconds / cfg.tick_s)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         for _ in range(n):
             plant.step(u)
         rtfs.append(sim_seconds / (time.perf_counter() - t0))
-        say(f"sim_rtf run {k + 1}/{repeats}: {rtfs[-1]:.1f}x real time")
+        rtfs_cpu.append(sim_seconds / (time.thread_time() - c0))
+        say(f"sim_rtf run {k + 1}/{repeats}: {rtfs[-1]:.1f}x real time ({rtfs_cpu[-1]:.1f}x by CPU time)")
     steps = []
     S, P, G = plant.S.copy(), plant.P, plant.G
     truth = np.zeros(kernel.N_TRUTH)
@@ -109,10 +129,18 @@ def run(
         kernel.integrate(S, P, G, spool, np.zeros(N_ACT), 0.0, n, cfg.dt_s, truth)
         steps.append((time.perf_counter() - t0) / n * 1e6)
     say(f"kernel step: {statistics.median(steps):.2f} us")
+    locks, locks_cpu = lockstep_rtf(repeats, sim_seconds, say)
     say("bias against the 1 us reference (takes a few seconds)...")
     fill, transient, eq = fill_bias_kpa(cfg.dt_s)
+    sim_rtf = statistics.median(rtfs)
+    lock_rtf = statistics.median(locks)
     return SimBench(
-        sim_rtf=statistics.median(rtfs),
+        sim_rtf=sim_rtf,
+        sim_rtf_cpu=statistics.median(rtfs_cpu),
+        lockstep_rtf=lock_rtf,
+        lockstep_rtf_cpu=statistics.median(locks_cpu),
+        tick_us=cfg.tick_s / lock_rtf * 1e6,
+        plant_us=cfg.tick_s / sim_rtf * 1e6,
         step_us=statistics.median(steps),
         bias_kpa=max(fill, eq),
         fill_bias_kpa=fill,
@@ -120,7 +148,36 @@ def run(
         equilibrium_bias_kpa=eq,
         dt_s=cfg.dt_s,
         rtf_samples=tuple(rtfs),
+        lockstep_samples=tuple(locks),
     )
+
+
+def lockstep_rtf(
+    repeats: int, sim_seconds: float, say: Callable[[str], None]
+) -> tuple[list[float], list[float]]:
+    """Simulated seconds per wall second (and per CPU second) of the robot's runtime ticked in
+    lockstep with the plant (ENABLED in hold at the nominal pose), one sample per repeat on a fresh
+    robot."""
+    from pneuma.robot.runtime.supervisor import Supervisor
+    from pneuma.sim.robot_io import SimIO
+
+    cfg = IntegratorConfig()
+    out, out_cpu = [], []
+    for k in range(repeats + 1):  # the first: compile and settle, not timed
+        sup = Supervisor(SimIO(plant=Plant()), rate_hz=1.0 / cfg.tick_s)
+        sup.tick(0.0)
+        if not (res := sup.command("enable")).ok:
+            raise RuntimeError(f"the robot refused enable: {res.reason}")
+        n = round(sim_seconds / cfg.tick_s)
+        t0, c0 = time.perf_counter(), time.thread_time()
+        for i in range(1, n + 1):
+            sup.tick(i * cfg.tick_s)
+        rtf, rtf_cpu = sim_seconds / (time.perf_counter() - t0), sim_seconds / (time.thread_time() - c0)
+        if k:
+            out.append(rtf)
+            out_cpu.append(rtf_cpu)
+            say(f"lockstep run {k}/{repeats}: {rtf:.1f}x real time ({rtf_cpu:.1f}x by CPU time)")
+    return out, out_cpu
 
 
 def main_progress(msg: str) -> None:

@@ -10,9 +10,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "target",
         choices=["sim", "robot", "console"],
-        help="what to measure: sim = the plant simulator; robot = a pneuma robot process's CPU share "
-        "and loop timing, idle and pivot-streaming, at 1 and 2 kHz; console = pneuma up's start, API, "
-        "scene, monitors",
+        help="what to measure: sim = the plant, alone and in lockstep with the robot's runtime; "
+        "robot = a pneuma robot process's CPU share and loop timing, idle and pivot-streaming, at 1 and "
+        "2 kHz; console = pneuma up's start, API, scene, monitors",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--repeats", type=int, default=5, help="timed repeats (median reported; sim, console)")
@@ -36,12 +36,18 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(result.as_dict(), indent=2))
         return 0
     print(
-        f"sim_rtf   {result.sim_rtf:8.1f} x real time (median of {len(result.rtf_samples)}; "
-        "whole robot, 11 actuators, sensors every 1 ms tick)"
+        f"sim_rtf       {result.sim_rtf:8.1f} x real time ({result.sim_rtf_cpu:.1f} by CPU time): the "
+        f"plant alone, whole robot (11 actuators, sensors every 1 ms tick), {result.plant_us:.0f} us a "
+        f"tick (median of {len(result.rtf_samples)})"
     )
-    print(f"step_us   {result.step_us:8.2f} us per {result.dt_s * 1e6:.0f} us kernel step")
     print(
-        f"bias_kpa  {result.bias_kpa:8.5f} kPa settled, against a 1 us reference "
+        f"lockstep_rtf  {result.lockstep_rtf:8.1f} x real time ({result.lockstep_rtf_cpu:.1f} by CPU "
+        "time): the plant and the robot's runtime ticked together, as the experiments run (Supervisor "
+        f"ENABLED in hold: arm and forceps control, watchdogs), {result.tick_us:.0f} us a tick"
+    )
+    print(f"step_us       {result.step_us:8.2f} us per {result.dt_s * 1e6:.0f} us kernel step")
+    print(
+        f"bias_kpa      {result.bias_kpa:8.5f} kPa settled, against a 1 us reference "
         f"(fill transient {result.fill_transient_kpa:.3f} kPa)"
     )
     return 0

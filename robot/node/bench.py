@@ -12,7 +12,7 @@ and run, and measures, per case, over a window after a warm-up:
 
 for the cases ``idle`` (DISABLED, nobody subscribed but this bench on ``timing``) and ``pivot``
 (a client on every key, as the console is: take control, enable, home, register the RCM, pivot
-mode, and a 100 Hz pivot stream circling about the RCM), at each rate. Medians and spread over runs.
+mode, and a pivot stream circling about the RCM), at each rate. Medians and spread over runs.
 """
 
 from __future__ import annotations
@@ -41,8 +41,10 @@ from pneuma.robot.node.config import client_config
 ROBOT_ID = "arm1"
 RATES_HZ = (1000.0, 2000.0)
 CASES = ("idle", "pivot")
-STREAM_HZ = 100.0
-"""The pivot stream's rate (the console's)."""
+TARGET_HZ = 50.0
+"""How often the circling target moves (the client's ``move_pivot`` rate); the client sends each new
+target at once and resends the latest at its stream rate (100 Hz, the console's): about 150
+setpoints a second reach the robot."""
 PIVOT_AMPLITUDE_RAD = math.radians(8.0)
 PIVOT_HZ = 0.25
 INSERTION_M = 0.05
@@ -239,7 +241,7 @@ def _measure(
 
 @contextlib.contextmanager
 def _pivot_stream(endpoint: str) -> Iterator[Callable[[], str]]:
-    """A commander on every key, as the console is, streaming a pivot circle at ``STREAM_HZ``."""
+    """A commander on every key, as the console is, streaming a pivot circle (``TARGET_HZ``)."""
     from pneuma.robot.client.zenoh_client import ZenohRobot
 
     with ZenohRobot(ROBOT_ID, endpoint=endpoint, name="bench", timeout_s=15.0) as arm:
@@ -255,7 +257,7 @@ def _pivot_stream(endpoint: str) -> Iterator[Callable[[], str]]:
 
         def stream() -> None:
             t0 = time.monotonic()
-            while not stop.wait(1.0 / STREAM_HZ):
+            while not stop.wait(1.0 / TARGET_HZ):
                 t = time.monotonic() - t0
                 a = 2 * math.pi * PIVOT_HZ * t
                 w = PIVOT_AMPLITUDE_RAD * min(1.0, t / 2.0)
