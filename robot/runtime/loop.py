@@ -20,7 +20,6 @@ import math
 import sys
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -86,6 +85,18 @@ def _set_timer_slack(ns: int) -> None:
         libc.prctl(_PR_SET_TIMERSLACK, ctypes.c_ulong(ns), 0, 0, 0)
 
 
+def _percentiles(x: np.ndarray, *qs: float) -> tuple[float, ...]:
+    """np.percentile's linear interpolation, by one partial sort for all of ``qs`` (fractions)."""
+    n = x.size
+    pos = [q * (n - 1) for q in qs]
+    lo = [math.floor(p) for p in pos]
+    kth = sorted({k for i in lo for k in (i, min(i + 1, n - 1))})
+    part = np.partition(x, kth)
+    return tuple(
+        float(part[i] + (p - i) * (part[min(i + 1, n - 1)] - part[i])) for p, i in zip(pos, lo, strict=True)
+    )
+
+
 class Pacer:
     def __init__(
         self,
@@ -103,8 +114,10 @@ class Pacer:
         self.ticks = 0
         self.missed = 0
         n = math.ceil(WINDOW_S * rate_hz) + 1
-        self._lateness: deque[float] = deque(maxlen=n)
-        self._starts: deque[float] = deque(maxlen=n)
+        self._lateness = np.zeros(n)
+        self._starts = np.zeros(n)
+        """Ring buffers of the last ``n`` ticks' lateness and start; ``_head`` the next slot."""
+        self._head = 0
         self._first_start: float | None = None
         self._next_due: float | None = None
         self._behind = False
@@ -115,7 +128,7 @@ class Pacer:
         if self.clock is time.monotonic:
             _set_timer_slack(TIMER_SLACK_NS)
         clock, sleep, period = self.clock, self.sleep, self.period
-        lateness, starts, lock = self._lateness, self._starts, self._lock
+        lateness, starts, lock, size = self._lateness, self._starts, self._lock, self._starts.size
         catch_up_s = MAX_CATCH_UP_TICKS * period
         next_due = clock()
         self._first_start = next_due
@@ -135,8 +148,10 @@ class Pacer:
             tick(now)
             with lock:
                 self.ticks += 1
-                lateness.append(late)
-                starts.append(now)
+                head = self._head
+                lateness[head] = late
+                starts[head] = now
+                self._head = (head + 1) % size
                 if late > period:
                     self.missed += 1
                 next_due += period
@@ -148,9 +163,11 @@ class Pacer:
         """The timing of the last ``WINDOW_S`` (computed here, at the caller's rate)."""
         now = self.clock()
         with self._lock:
-            starts = np.array(self._starts)
-            late = np.array(self._lateness)
+            head, size = self._head, self._starts.size
             ticks, missed, first, next_due = self.ticks, self.missed, self._first_start, self._next_due
+            n = min(ticks, size)
+            order = np.arange(head - n, head) % size  # oldest first
+            starts, late = self._starts[order], self._lateness[order]
         if first is None or next_due is None:  # not started
             return TimingStats(self.rate_hz, self.period, 1.0, 0.0, 0.0, 0.0, 0, 0, False)
         i = int(np.searchsorted(starts, now - WINDOW_S))
@@ -159,7 +176,7 @@ class Pacer:
         ratio = min(1.0, starts.size * self.period / span) if span > 0 else 1.0
         overdue = max(0.0, now - next_due)
         if late.size:
-            p50, p99 = (float(x) for x in np.percentile(late, (50.0, 99.0)))
+            p50, p99 = _percentiles(late, 0.50, 0.99)
             worst = max(float(late.max()), overdue)
         else:
             p50 = p99 = worst = overdue
