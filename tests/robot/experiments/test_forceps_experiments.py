@@ -35,6 +35,15 @@ def test_force_observer_errors_stay_a_fraction_of_the_force(name: str) -> None:
     assert m["max_force_n"] > 1.0, "the jig was actually pressed"
     assert m["error_ratio"] < 0.2
     assert m["mean_error_n"] < 0.4
+    assert m["setpoints_limited"] == 0, "the seed's references are inside the robot's setpoint limits"
+
+
+def test_a_reference_past_the_robots_limits_is_clamped_and_counted() -> None:
+    """A 40 deg grasp sinusoid from 20 deg open asks the opening for -20 deg; the robot's forceps
+    stream clamps it at 10 deg past closed, and the run counts the ticks it did."""
+    m = _run("force-grasp", amplitude_deg=40.0, periods=0.5, identify=0)
+    assert m["setpoints_limited"] > 100
+    assert m["max_force_n"] > 1.0
 
 
 def test_steps_report_their_increments() -> None:
