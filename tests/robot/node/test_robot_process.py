@@ -37,7 +37,9 @@ from pneuma.robot.node.config import client_config
 from pneuma.robot.node.credential import default_path, load
 
 ROBOT = "arm1"
-READY_TIMEOUT_S = 15.0
+READY_TIMEOUT_S = 60.0
+"""Generous: a robot process starts in 2-5 s, but in 15-40 s on this loaded shared host (its
+compiled kernels load at start)."""
 
 
 def k(*parts: str) -> str:
@@ -228,7 +230,8 @@ def cmd(
         payload = json.dumps(payload).encode()
     att = signer().attachment(k(P.CMD, verb), payload, sender="test:pytest") if signed else None
     replies = list(s.get(k(P.CMD, verb), payload=payload, attachment=att, timeout=CMD_TIMEOUT_S))
-    assert len(replies) == 1, f"{verb}: {len(replies)} replies"
+    texts = [(x.ok or x.err).payload.to_bytes()[:300] for x in replies if (x.ok or x.err) is not None]
+    assert len(replies) == 1, f"{verb}: {len(replies)} replies: {texts}"
     r = replies[0]
     if r.ok is not None:
         assert "pneuma.reply" in str(r.ok.encoding)
@@ -766,22 +769,36 @@ def test_a_stopped_stream_is_seen_to_hold_within_the_timeout_and_100_ms(
     robot: Robot, session: zenoh.Session
 ) -> None:
     """Pivot mode streamed at 100 Hz for 0.5 s, then silence: the operating state that says hold
-    (last_event servo_timeout) reaches the client within servo_timeout + 100 ms of the last
-    setpoint, wall clock (the robot's and the client's: one host). Five runs, printed; the
-    median bounded (the 20 Hz state took 141-339 ms before it was published at once)."""
+    (last_event servo_timeout) is stamped, on the robot's clock, and reaches the client within
+    servo_timeout + 100 ms of the last setpoint (the robot's clock is the host's monotonic clock, as
+    the client's). Five runs whose stream had no gap near the timeout, printed; the medians bounded
+    (the 20 Hz state took 141-339 ms before it was published at once)."""
     timeout_s = NOMINAL.safety.servo_timeout_s
+    stamped: list[float] = []
     seen: list[float] = []
     with collect(session, *PIVOT_KEYS) as c:
         pivot_mode(session, c)
-        for _ in range(5):
+        for _ in range(15):
             assert c.wait(lambda m: m.key == k(P.PIVOT_MEASURED_JS), 2.0)
             with Streamer(session, c) as st:
+                ok(session, "mode", {"mode": "pivot"})  # the stream already on: its watchdog starts now
                 time.sleep(0.5)
             last = st.last_put
             timed_out = is_state(lambda d: d["mode"] == "hold" and d["last_event"] == "servo_timeout")
             held = c.wait(timed_out, 5.0, after=last)
             assert held is not None, "never held"
+            if st.max_gap() > 0.8 * timeout_s:  # the client itself stalled: the stream may have timed out
+                continue
+            stamped.append(held.data["stamp"] - last)
             seen.append(held.t - last)
-            ok(session, "mode", {"mode": "pivot"})
-    print("hold seen after the last setpoint (ms): " + ", ".join(f"{x * 1e3:.0f}" for x in seen))
+            if len(seen) == 5:
+                break
+    assert len(seen) >= 3, f"the client's stream stalled in {15 - len(seen)} of 15 runs"
+    print(
+        "hold after the last setpoint (ms), robot's stamp: "
+        + ", ".join(f"{x * 1e3:.0f}" for x in stamped)
+        + "; seen by the client: "
+        + ", ".join(f"{x * 1e3:.0f}" for x in seen)
+    )
+    assert float(np.median(stamped)) <= timeout_s + 0.100, stamped
     assert float(np.median(seen)) <= timeout_s + 0.100, seen
