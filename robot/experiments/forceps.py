@@ -14,7 +14,7 @@ from functools import lru_cache
 import numpy as np
 from pneuma.robot.control.calibration import IDENTIFICATION_CONFIG, identify_forceps_friction
 from pneuma.robot.control.forceps import ForcepsFriction
-from pneuma.robot.experiments.rig import check, make_plant, run, supervisor, tick
+from pneuma.robot.experiments.rig import MISMATCH_SEED, check, make_plant, run, supervisor, tick
 from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
 from pneuma.robot.io.signals import SensorFrame
 from pneuma.robot.runtime.supervisor import Supervisor
@@ -243,9 +243,6 @@ def run_force_grasp(p: dict[str, float], progress: Progress) -> Outcome:
 
 IDENTIFY = Param(
     1, 0, 1, "1", "1: identify the friction model first (seed 000 3.2); 0: use Table 1", integer=True
-)
-MISMATCH_SEED = Param(
-    0, 0, 999, "1", "which simulated instrument: the plant's mismatch draw (make_plant's seed)", integer=True
 )
 
 

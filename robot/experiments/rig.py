@@ -5,13 +5,11 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 
-import numpy as np
 from pneuma.robot.control.arm import YawInertiaModel
 from pneuma.robot.control.config import ControllerConfig
 from pneuma.robot.control.forceps import ForcepsFriction
 from pneuma.robot.errors import PneumaError
 from pneuma.robot.experiments.spec import Param, Progress
-from pneuma.robot.io.signals import SensorFrame
 from pneuma.robot.model.params import NOMINAL, RobotParams
 from pneuma.robot.protocol import Instrument, State
 from pneuma.robot.runtime.result import Result
@@ -50,28 +48,6 @@ MISMATCH_SEED = Param(
     0, 0, 999, "1", "which simulated instrument: the plant's mismatch draw (make_plant's seed)", integer=True
 )
 """The experiments' parameter for :func:`make_plant`'s ``seed``."""
-
-
-def run_loop(
-    plant: Plant,
-    duration_s: float,
-    control: Callable[[float, SensorFrame], np.ndarray],
-    record: Callable[[float, SensorFrame], None],
-    progress: Progress,
-) -> None:
-    """Each tick: read the frame, let ``control`` compute the 11 valve voltages, step the plant,
-    then ``record`` the new frame (the truth is read inside ``record`` when needed)."""
-    n = round(duration_s / TICK_S)
-    frame = plant.read()
-    every = max(1, n // 100)
-    for k in range(n):
-        t = k * TICK_S
-        u = control(t, frame)
-        frame = plant.step(u)
-        record(t + TICK_S, frame)
-        if k % every == 0:
-            progress(k / n)
-    progress(1.0)
 
 
 def supervisor(
