@@ -235,9 +235,12 @@ def inverse(
         for q3, q4, q5 in _wrist_solutions(R_w, float(seed[3])):
             candidates.append(np.array([q0, q1, q2, q3, q4, q5]))
 
+    frames = np.empty((FRAME_ROWS, 3))
+
     def score(q: Vec) -> tuple[int, float]:
         """Valid solutions first, nearest the seed; otherwise the smallest miss."""
-        err = float(np.linalg.norm(forward(q, arm).p_base_tip - p_base_tip))
+        frames_core(*(float(v) for v in q), g.L1_m, g.L2_m, g.l2_m, g.Lt_m, frames)  # the tip alone
+        err = float(np.linalg.norm(frames[8] - p_base_tip))
         if not limit_violations(q, arm) and err <= IK_POSITION_TOLERANCE_M:
             return (0, float(np.linalg.norm(q - seed)))
         return (1, err)
