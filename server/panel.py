@@ -61,7 +61,7 @@ class OperatorPanel:
             self.release = g.add_button("Release control", visible=False)
             self.enable = g.add_button("Enable", color="green")
             self.disable = g.add_button("Disable")
-            self.estop = g.add_button("E-STOP", color="red", hint="Esc: stop and vent, whatever the lease")
+            self.estop = g.add_button("E-STOP", color="red", hint="Esc: stop and hold, whatever the lease")
             self.mode = g.add_dropdown("Mode", MODES, initial_value=P.Mode.HOLD.value)
             self.home = g.add_button("Home", hint="move, in hold mode, to the nominal pivot pose")
             self.register = g.add_button("Register RCM", disabled=True)

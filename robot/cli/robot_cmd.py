@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
         while not stop.wait(0.2):
             pass
     finally:
-        core.estop()  # leave the valves vented
+        core.estop()  # a controlled stop; once the loop ends the IO board's watchdog closes the valves
         stop.set()
         loop.join(timeout=1.0)
         node.close()

@@ -43,8 +43,6 @@ from pneuma.robot.runtime import faults as fl
 from pneuma.robot.runtime.streams import Stream
 
 F64 = NDArray[np.float64]
-VENT_ON_FAULT = True
-"""Every fault vents (the behaviour being replaced)."""
 
 
 class SupervisorBase:
@@ -151,10 +149,11 @@ class SupervisorBase:
             st.stop()
         self.pivot = None
 
-    def _freeze_where_it_is(self) -> None:
-        """Every setpoint frozen where the arm is (the arm at its measured joints, the instrument at
-        its setpoint, so that a grasp keeps what it holds); the controllers keep their state."""
-        self.arm.stop_at(self.q)
+    def _freeze(self) -> None:
+        """Every setpoint stops where it is: the arm is there, within its tracking error (stopping
+        it at its measured joints instead would shift its hold by that error, 2 mm at the tip);
+        the instrument's too, so a grasp keeps what it holds. The controllers keep their state."""
+        self.arm.freeze()
         self.forceps.freeze()
         self._stop_streams()
 
@@ -176,12 +175,9 @@ class SupervisorBase:
         for f in added:
             self.faults.append(f)
             self.closed[list(f.closes)] = True
-        if VENT_ON_FAULT:
-            self.closed[:] = True
-            self.vented = True
         self.generation += 1
         if entering:
-            self._freeze_where_it_is()
+            self._freeze()
             self._set(State.FAULT, Mode.HOLD)
             self._event("fault", "; ".join(str(f) for f in added))
         else:
@@ -201,7 +197,12 @@ class SupervisorBase:
             self._event(why)
 
     def _enter_hold(self) -> None:
-        self.arm.reset(self.q)
+        """Hold where the setpoint is, the controllers keeping their state (no bump); from hand
+        guiding, where the hand left the arm."""
+        if self.mode == Mode.HAND_GUIDE:
+            self.arm.reset(self.q)
+        else:
+            self.arm.freeze()
         self._stop_streams()
 
     # ---------------------------------------------------------------------------------- tick

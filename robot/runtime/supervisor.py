@@ -25,7 +25,7 @@ from pneuma.robot.model import arm as am
 from pneuma.robot.model import pivot as pv
 from pneuma.robot.protocol import Instrument, Mode, State
 from pneuma.robot.runtime import faults as fl
-from pneuma.robot.runtime.base import VENT_ON_FAULT, SupervisorBase
+from pneuma.robot.runtime.base import SupervisorBase
 from pneuma.robot.runtime.result import OK, Result
 from pneuma.robot.runtime.snapshot import Snapshot, take_snapshot
 from pneuma.robot.runtime.states import TRANSITIONS, transition
@@ -97,13 +97,10 @@ class Supervisor(SupervisorBase):
         with self.lock:
             self.vented = False  # the dump valve closes: what air is left stays
             if self.state != State.DISABLED:
-                self._freeze_where_it_is()
+                self._freeze()
             self._stop_streams()
             if all(f.code != "estop" for f in self.faults):
                 self.faults.append(fl.ESTOP)
-            if VENT_ON_FAULT:
-                self.closed[:] = True
-                self.vented = True
             self._set(State.FAULT, Mode.HOLD)
             self.generation += 1
             self._event("estop")

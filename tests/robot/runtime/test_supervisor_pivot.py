@@ -30,8 +30,8 @@ def test_pivot_setpoints_are_limited_and_below_45_mm_only_the_depth_follows() ->
     assert np.all(sp[:, 2] <= 0.05 + 1e-12)
     shallow = sp[:, 2] < LIMITS.depth_range_m[0]
     assert shallow.sum() > 500
-    np.testing.assert_array_equal(sp[shallow, 0], p0[0])
-    np.testing.assert_array_equal(sp[shallow, 1], p0[1])
+    np.testing.assert_array_equal(sp[shallow, 0], sp[0, 0])  # where the setpoint entered pivot mode
+    np.testing.assert_array_equal(sp[shallow, 1], sp[0, 1])
     assert sp[-1, 0] == pytest.approx(hi, abs=1e-9)
     assert sp[-1, 2] == pytest.approx(0.05, abs=1e-9)
     assert sp[-1, 1] == pytest.approx(0.0, abs=1e-9)
