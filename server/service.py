@@ -33,8 +33,12 @@ NOTIFY_KINDS: dict[str, NotifyColor] = {
     "fault": "red",
     "estop": "red",
     "tracking_fault": "red",
+    "unauthorised": "red",
+    "loop_behind": "yellow",
+    "loop_recovered": "blue",
 }
-"""Robot events shown to every page of that robot, with their colour."""
+"""Robot events shown to every page of that robot, with their colour (each kind at most every
+NOTIFY_MIN_INTERVAL_S: a flood of refused messages is one notification)."""
 NOTIFY_MIN_INTERVAL_S = 2.0
 
 
