@@ -78,7 +78,7 @@ class SensorModel:
             arm_encoder_rad=x[_ENC],
             arm_pot_rad=x[_POT],
             forceps_pot_m=x[_FPOT],
-            grasper_encoder_m=float(x[_GENC]),
-            master_encoder_m=float(x[_MENC]),
+            grasper_encoder_m=x.item(_GENC),
+            master_encoder_m=x.item(_MENC),
             pressure_gauge_pa=x[_PRES].reshape(11, 2),
         )

@@ -147,7 +147,12 @@ class ArmController:
         self._theta = np.zeros(7)
         self._stepped = False
         K.warm_up()
-        self.gains_used = (self.Kpp.copy(), self.Kpd.copy())
+        self._st[K.A_KPP_USED], self._st[K.A_KPD_USED] = self.Kpp, self.Kpd
+
+    @property
+    def gains_used(self) -> tuple[F64, F64]:
+        """(K_pp, K_pd) of the last step, the yaw's variable gain included (copies)."""
+        return self._st[K.A_KPP_USED].copy(), self._st[K.A_KPD_USED].copy()
 
     @property
     def q_ref_prev(self) -> F64 | None:
@@ -200,5 +205,4 @@ class ArmController:
             self._volts,
         )
         self._stepped = True
-        self.gains_used = (self._st[K.A_KPP_USED].copy(), self._st[K.A_KPD_USED].copy())
         return self._volts.copy()

@@ -32,10 +32,10 @@ def limit_motion(
     there. The goal's own velocity is fed forward, so a goal moving within the limits (the pivot
     servo's joint goal) is followed without lag; the closing motion scales all joints together, so
     toward a still goal the path is the straight line in joint space."""
-    q, qd, goal = (np.ascontiguousarray(x, dtype=float) for x in (q, qd, goal))
-    gv = np.zeros_like(q) if goal_qd is None else np.ascontiguousarray(goal_qd, dtype=float)
-    v_max, a_max = np.ascontiguousarray(v_max, dtype=float), np.ascontiguousarray(a_max, dtype=float)
-    q_new, v = np.empty_like(q), np.empty_like(q)
+    c = np.ascontiguousarray
+    q, qd, goal, v_max, a_max = c(q, float), c(qd, float), c(goal, float), c(v_max, float), c(a_max, float)
+    gv = np.zeros(q.shape[0]) if goal_qd is None else c(goal_qd, float)
+    q_new, v = np.empty(q.shape[0]), np.empty(q.shape[0])
     # per tick, twice (the pivot servo's goal, the arm's setpoint): compiled, element by element
     K.limit_motion(q, qd, goal, v_max, a_max, float(dt), gv, q_new, v)
     return q_new, v
