@@ -100,8 +100,17 @@ def fill_bias_kpa(dt_s: float) -> tuple[float, float, float]:
     return settled, transient, float(np.max(np.abs(got_c[-1] - ref_c[-1]))) / 1e3
 
 
+Lockstep = Callable[[int, float, Callable[[str], None]], tuple[list[float], list[float]]]
+"""(repeats, simulated seconds, progress) -> simulated seconds per wall second and per CPU second, one
+sample per repeat: the robot's runtime ticked with the plant. The robot side supplies it
+(:func:`pneuma.robot.experiments.speed.lockstep_rtf`): the plant never imports the controllers."""
+
+
 def run(
-    repeats: int = 5, sim_seconds: float = 2.0, progress: Callable[[str], None] | None = None
+    lockstep: Lockstep,
+    repeats: int = 5,
+    sim_seconds: float = 2.0,
+    progress: Callable[[str], None] | None = None,
 ) -> SimBench:
     say = progress or (lambda _msg: None)
     cfg = IntegratorConfig()
@@ -129,7 +138,7 @@ def run(
         kernel.integrate(S, P, G, spool, np.zeros(N_ACT), 0.0, n, cfg.dt_s, truth)
         steps.append((time.perf_counter() - t0) / n * 1e6)
     say(f"kernel step: {statistics.median(steps):.2f} us")
-    locks, locks_cpu = lockstep_rtf(repeats, sim_seconds, say)
+    locks, locks_cpu = lockstep(repeats, sim_seconds, say)
     say("bias against the 1 us reference (takes a few seconds)...")
     fill, transient, eq = fill_bias_kpa(cfg.dt_s)
     sim_rtf = statistics.median(rtfs)
@@ -150,34 +159,6 @@ def run(
         rtf_samples=tuple(rtfs),
         lockstep_samples=tuple(locks),
     )
-
-
-def lockstep_rtf(
-    repeats: int, sim_seconds: float, say: Callable[[str], None]
-) -> tuple[list[float], list[float]]:
-    """Simulated seconds per wall second (and per CPU second) of the robot's runtime ticked in
-    lockstep with the plant (ENABLED in hold at the nominal pose), one sample per repeat on a fresh
-    robot."""
-    from pneuma.robot.runtime.supervisor import Supervisor
-    from pneuma.sim.robot_io import SimIO
-
-    cfg = IntegratorConfig()
-    out, out_cpu = [], []
-    for k in range(repeats + 1):  # the first: compile and settle, not timed
-        sup = Supervisor(SimIO(plant=Plant()), rate_hz=1.0 / cfg.tick_s)
-        sup.tick(0.0)
-        if not (res := sup.command("enable")).ok:
-            raise RuntimeError(f"the robot refused enable: {res.reason}")
-        n = round(sim_seconds / cfg.tick_s)
-        t0, c0 = time.perf_counter(), time.thread_time()
-        for i in range(1, n + 1):
-            sup.tick(i * cfg.tick_s)
-        rtf, rtf_cpu = sim_seconds / (time.perf_counter() - t0), sim_seconds / (time.thread_time() - c0)
-        if k:
-            out.append(rtf)
-            out_cpu.append(rtf_cpu)
-            say(f"lockstep run {k}/{repeats}: {rtf:.1f}x real time ({rtf_cpu:.1f}x by CPU time)")
-    return out, out_cpu
 
 
 def main_progress(msg: str) -> None:

@@ -31,7 +31,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.repeats < 1:
         raise SystemExit("pneuma bench: --repeats must be at least 1")
-    result = bench.run(repeats=args.repeats, progress=bench.main_progress)
+    from pneuma.robot.experiments.speed import lockstep_rtf
+
+    result = bench.run(lockstep_rtf, repeats=args.repeats, progress=bench.main_progress)
     if args.json:
         print(json.dumps(result.as_dict(), indent=2))
         return 0

@@ -239,7 +239,8 @@ def inverse(
 
     def score(q: Vec) -> tuple[int, float]:
         """Valid solutions first, nearest the seed; otherwise the smallest miss."""
-        frames_core(*(float(v) for v in q), g.L1_m, g.L2_m, g.l2_m, g.Lt_m, frames)  # the tip alone
+        a, b, c, d, e, f = (float(v) for v in q)
+        frames_core(a, b, c, d, e, f, g.L1_m, g.L2_m, g.l2_m, g.Lt_m, frames)  # the tip alone
         err = float(np.linalg.norm(frames[8] - p_base_tip))
         if not limit_violations(q, arm) and err <= IK_POSITION_TOLERANCE_M:
             return (0, float(np.linalg.norm(q - seed)))
