@@ -109,6 +109,10 @@ class Robot(ABC):
     def estop(self) -> P.OperatingState | None:
         return self.command("estop")
 
+    def vent(self, confirm: bool = False) -> P.OperatingState | None:
+        """Exhaust every chamber (the arm falls): refused with the tool in, unless ``confirm``."""
+        return self.command("vent", {"confirm": bool(confirm)})
+
     def home(self, wait: bool = True, timeout_s: float = 30.0) -> P.RobotStateView:
         """Move to the nominal pivot pose (in hold mode) and, with ``wait``, until it is there."""
         self.command("home")

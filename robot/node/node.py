@@ -190,6 +190,8 @@ class RobotNode:
             return core.command(verb)
         if verb == "estop":
             return core.estop()
+        if isinstance(msg, P.VentCmd):
+            return core.vent(msg.confirm)
         if verb == "home":
             return core.home()
         if verb == "register_rcm":

@@ -145,6 +145,7 @@ from pneuma.robot.protocol.messages import (
     SimTruth,
     State,
     Timing,
+    VentCmd,
 )
 from pneuma.robot.protocol.replay import (
     REPLAY_CONTROL,
@@ -232,6 +233,7 @@ __all__ = [
     "SimTruth",
     "State",
     "Timing",
+    "VentCmd",
     "check_robot_id",
     "compute_mac",
     "decode",

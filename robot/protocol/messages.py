@@ -256,6 +256,14 @@ class GripCmd(Message):
     closure: Finite = Field(ge=0.0, le=1.0)
 
 
+class VentCmd(Message):
+    """Open the dump valve: every chamber exhausts and the arm falls under its weight. Refused
+    unless the tool is withdrawn about the registered RCM, or ``confirm`` (the robot then DISABLED,
+    vented, until enable or estop)."""
+
+    confirm: bool = False
+
+
 class Empty(Message):
     pass
 
@@ -274,6 +282,7 @@ COMMANDS: dict[str, type[Message]] = {
     "grip": GripCmd,
     "forceps": ForcepsCmd,
     "sim_jig": JigCmd,
+    "vent": VentCmd,
 }
 """Command verbs (``pneuma/<id>/cmd/<verb>``) and their payloads; no payload means ``{}``."""
 

@@ -226,8 +226,10 @@ def test_a_strangers_setpoints_are_dropped_and_the_arm_stays(rig: Rig) -> None:
     unauthorised event, and the pivot setpoint does not move; the commander's signed setpoint
     (10 mm deeper) moves it. A flood of 300 unsigned setpoints gives at most the limiter's burst
     of events and a count of the rest (no flood of the event stream)."""
-    p0 = rig.pivot_mode()
-    far = [p0[0], p0[1], p0[2] + 0.05, p0[3]]  # at the RCM only the insertion moves
+    rig.pivot_mode()
+    sp0 = rig.core.snapshot().pivot_setpoint  # where the pivot servo holds before any stream
+    assert sp0 is not None
+    far = [sp0[0], sp0[1], sp0[2] + 0.05, sp0[3]]  # near the RCM only the insertion moves
     for seq in range(5):
         rig.servo(rig.stranger, _servo(seq, far))
     rig.heard.wait(P.EVENTS, lambda d: d["kind"] == "unauthorised" and "pivot/servo_jp" in d["detail"])
@@ -238,17 +240,17 @@ def test_a_strangers_setpoints_are_dropped_and_the_arm_stays(rig: Rig) -> None:
     rig.tick(200)
     s = rig.core.snapshot()
     assert s.mode == P.Mode.PIVOT
-    sp = s.pivot_setpoint
-    assert sp is None or abs(float(sp[2]) - p0[2]) < 1e-7, sp
-    near = [p0[0], p0[1], p0[2] + 0.01, p0[3]]
-    rig.servo(rig.commander, _servo(0, near), rig.signer)
+    assert s.pivot_setpoint is not None and np.array_equal(s.pivot_setpoint, sp0), (s.pivot_setpoint, sp0)
+    near = [sp0[0], sp0[1], sp0[2] + 0.01, sp0[3]]
     deadline = time.monotonic() + WAIT_S
-    while True:
+    for seq in itertools.count():  # the commander's stream, a setpoint every 5 ms of the robot's time
+        rig.servo(rig.commander, _servo(seq, near), rig.signer)
+        time.sleep(0.002)  # for it to arrive before the ticks (as a 200 Hz stream would)
         rig.tick(5)
         sp = rig.core.snapshot().pivot_setpoint
-        if sp is not None and float(sp[2]) - p0[2] > 1e-6:  # on its way (accelerating) to +10 mm
+        if sp is not None and float(sp[2]) - float(sp0[2]) > 1e-5:  # on its way (accelerating) to +10 mm
             break
-        assert time.monotonic() < deadline, "the commander's setpoint never moved the pivot setpoint"
+        assert time.monotonic() < deadline, "the commander's setpoints never moved the pivot setpoint"
     n0 = len(rig.heard.on(P.EVENTS))
     for seq in range(300):
         rig.servo(rig.stranger, _servo(seq, far))
@@ -491,3 +493,17 @@ def test_what_is_published_fits_its_schema_and_nothing_is_built_for_nobody(rig: 
         rig.node.publish(n)
     assert rig.node.out.next_seq(P.ARM_MEASURED_JS) == arm
     assert rig.node.out.next_seq(P.OPERATING_STATE) == state + 3
+
+
+def test_vent_is_a_command_of_its_own_refused_unless_withdrawn_or_confirmed(rig: Rig) -> None:
+    """cmd/vent: refused without an RCM (the robot cannot tell the tool is out) with the reason;
+    with confirm it vents (DISABLED); a stranger's confirmed vent is unauthorised."""
+    assert rig.signed("enable")[0]
+    good, reply = rig.query(rig.stranger, "vent", b'{"confirm": true}')
+    assert not good and reply["error"].startswith("unauthorised (missing)")
+    good, reply = rig.signed("vent")
+    assert not good and reply["error"].startswith("vent refused: ") and "confirm" in reply["error"]
+    assert reply["state"]["state"] == "ENABLED"
+    good, reply = rig.signed("vent", b'{"confirm": true}')
+    assert good and reply["state"]["state"] == "DISABLED", reply
+    assert rig.core.snapshot().vented
