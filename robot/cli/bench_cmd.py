@@ -9,10 +9,11 @@ import json
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "target",
-        choices=["sim", "robot", "console"],
+        choices=["sim", "robot", "console", "soak"],
         help="what to measure: sim = the plant, alone and in lockstep with the robot's runtime; "
         "robot = a pneuma robot process's CPU share and loop timing, idle and pivot-streaming, at 1 and "
-        "2 kHz; console = pneuma up's start, API, scene, monitors",
+        "2 kHz; console = pneuma up's start, API, scene, monitors; soak = pivot streaming through the "
+        "console with monitor pages open, counting the robot's servo-watchdog trips",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--repeats", type=int, default=5, help="timed repeats (median reported; sim, console)")
@@ -20,6 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--window", type=float, default=4.0, help="robot: seconds measured per case and run (default 4)"
     )
+    p.add_argument("--minutes", type=float, default=10.0, help="soak: minutes of streaming (default 10)")
+    p.add_argument("--pages", type=int, default=8, help="soak: monitor pages open (default 8)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,6 +30,8 @@ def run(args: argparse.Namespace) -> int:
         return _console(args)
     if args.target == "robot":
         return _robot(args)
+    if args.target == "soak":
+        return _soak(args)
     from pneuma.sim import bench
 
     if args.repeats < 1:
@@ -95,3 +100,28 @@ def _robot(args: argparse.Namespace) -> int:
     for line in bench.table(result):
         print(line)
     return 0
+
+
+def _soak(args: argparse.Namespace) -> int:
+    from pneuma.robot.errors import ParameterError
+    from pneuma.server import soak
+
+    if not 0.1 <= args.minutes <= 240.0:
+        raise ParameterError(f"--minutes {args.minutes}: between 0.1 and 240")
+    if not 0 <= args.pages <= 50:
+        raise ParameterError(f"--pages {args.pages}: between 0 and 50")
+    out = (lambda s: None) if args.json else print
+    r = soak.run(duration_s=60.0 * args.minutes, pages=args.pages, out=out)
+    if args.json:
+        print(json.dumps(r.as_dict(), indent=2))
+        return 0
+    print(f"streamed {r.duration_s:.0f} s with {r.pages} monitor pages; {r.puts} targets put")
+    print(f"servo watchdog ({1e3 * r.servo_timeout_s:.0f} ms) tripped {r.servo_timeouts} times")
+    print(f"left pivot mode {r.left_pivot} times; targets refused {r.put_errors}")
+    t = r.robot_timing
+    if t:
+        print(
+            f"robot loop: real-time ratio {t.get('realtime_ratio', float('nan')):.3f}, lateness p99 "
+            f"{1e3 * t.get('lateness_p99_s', float('nan')):.2f} ms, missed {t.get('missed_deadlines', '?')}"
+        )
+    return 0 if r.servo_timeouts == 0 else 1
