@@ -134,10 +134,6 @@ def test_the_server_imports_no_robot_command_line_module() -> None:
     assert not bad, "\n".join(bad)
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="robot/runtime/core.py (668 lines) is being rewritten into robot/runtime/supervisor.py",
-)
 def test_no_product_file_is_over_500_lines() -> None:
     """Every Python file of the product (robot/, sim/, server/, web/) has at most 500 lines."""
     long = [
