@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from pneuma.robot.model import arm as _arm
@@ -125,6 +126,11 @@ forceps_tip = _jit(_forceps.tip_core)
 forceps_jacobian = _jit(_forceps.tip_jacobian_core)
 arm_frames = _jit(_arm.frames_core)
 
+_jit_nogil = numba.njit(cache=True, fastmath=False, error_model="numpy", nogil=True)
+"""As ``_jit``, and the step releases the GIL while it runs (tens of us a tick): the robot process's
+other threads (publishing, the network's callbacks) run their Python meanwhile on another core. A
+thread reading the state during a step (the node's ``sim/truth``) sees it between two substeps."""
+
 # Rows of the state array S (shape (6, N_ACT))
 POS, VEL, PA, PB, SPOOL, SPOOL_V = range(6)
 # Entries of the truth output
@@ -141,7 +147,7 @@ def transmission(P: NDArray[np.float64], i: int, pos: float) -> tuple[float, flo
     return P[i, K_YOFF] + P[i, K_LIN] * pos, P[i, K_LIN]
 
 
-@_jit
+@_jit_nogil
 def integrate(
     S: NDArray[np.float64],
     P: NDArray[np.float64],
@@ -376,7 +382,7 @@ def arm_external(
         ext[i] = tau[i]
 
 
-@_jit
+@_jit_nogil
 def advance(
     u_volts: NDArray[np.float64],
     hist: NDArray[np.float64],
