@@ -22,6 +22,30 @@ F64 = NDArray[np.float64]
 ARM_JOINTS = ("q0", "q1", "q2", "q3", "q4", "q5")
 
 
+HOME_ORDER = (slice(0, 3), slice(3, 4), slice(4, 6))
+"""The groups of joints a move home brings home one after the other, from the base out: the arm
+(yaw, shoulder, elbow), the wrist's rotation q3, then the wrist's pitch q4 and the tool's roll q5."""
+
+
+def home_path(q_from_rad: F64, q_home_rad: F64) -> list[F64]:
+    """The waypoints of a move home: each group of :data:`HOME_ORDER` in turn, the joints beyond
+    it held as they are. The wrist cylinder J4 drives its joint through a slider crank whose torque
+    falls to zero at its dead points: with the forearm raised (q2 near its 75 deg limit) and the
+    wrist at its own upper limit (q4 75 deg, the crank at 165 deg), the instrument's weight needs
+    0.24 N m to lower the wrist and the crank gives 0.14 N m, so the wrist stays on its stop until
+    the forearm is down past about 45 deg; and with the wrist rotated (q3 beyond 90 deg) the weight
+    pulls the other way. The straight line in joint space moved the wrist's setpoint away all the
+    same, and the tracking-error watchdog faulted (20 deg for 0.3 s) every time. With the arm and
+    q3 at home, the wrist's drive holds the instrument at every wrist angle."""
+    path = []
+    q = np.array(q_from_rad, dtype=float)
+    home = np.asarray(q_home_rad, dtype=float)
+    for group in HOME_ORDER[:-1]:
+        q[group] = home[group]
+        path.append(q.copy())
+    return path
+
+
 class ArmCascade:
     """The arm's joint setpoint (``q_cmd``, ``qd_cmd``), its goal, and the joint cascades."""
 

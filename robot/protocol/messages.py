@@ -225,7 +225,7 @@ class ServoPivot(Message):
 
 class ModeCmd(Message):
     mode: Annotated[Mode, Field(strict=False)]
-    """One of hold, hand-guide, pivot, teleop."""
+    """One of hold, hand-guide, pivot, teleop, joint."""
 
 
 class HapticGainCmd(Message):

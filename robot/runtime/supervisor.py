@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
+from pneuma.robot.control.arm_cascade import home_path
 from pneuma.robot.control.limits import Checked, as_setpoint
 from pneuma.robot.control.pivot import PivotServo
 from pneuma.robot.io import SimControls
@@ -127,6 +128,12 @@ class Supervisor(SupervisorBase):
     def _vent_refusal(self) -> str:
         if self.rcm is None:
             return "no RCM is registered, so the robot cannot tell whether the tool is in a patient"
+        return self._inserted()
+
+    def _inserted(self) -> str:
+        """Why the tool counts as inserted about the registered RCM (empty: withdrawn, or no RCM)."""
+        if self.rcm is None:
+            return ""
         depth = self._measured_pivot()[2]
         withdrawn = self.p.pivot.withdrawn_depth_m + self.s.vent_withdrawn_tolerance_m
         if depth > withdrawn:
@@ -137,14 +144,24 @@ class Supervisor(SupervisorBase):
         return ""
 
     def home(self) -> Result:
-        """Move, in hold mode and within the joint speed limits, to the nominal pivot pose."""
+        """Move, in hold mode and within the joint speed and acceleration limits, to the nominal
+        pivot pose from anywhere inside the joint limits: the arm first, then the wrist
+        (:func:`home_path`). Refused with the tool inserted about a registered RCM: the move is in
+        joint space, not about the RCM."""
         with self.lock:
             if self.state != State.ENABLED or self.mode != Mode.HOLD:
                 return Result(
                     False,
                     f"home needs ENABLED in hold mode; the robot is {self.state.value} in {self.mode.value}",
                 )
-            self.arm.move_to(np.array(self.p.pivot.nominal_joints_rad))
+            inserted = self._inserted()
+            if inserted:
+                return Result(
+                    False,
+                    f"home moves the arm in joint space, not about the RCM: {inserted}; withdraw it first",
+                )
+            home = np.array(self.p.pivot.nominal_joints_rad)
+            self.arm.move_to(home, via=home_path(self.arm.q_cmd, home))
             self._event("home")
             return OK
 

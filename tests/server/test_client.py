@@ -209,7 +209,9 @@ def test_typed_commands_change_the_robots_state(arm: Robot) -> None:
 
 
 def test_a_mode_or_state_not_in_the_protocol_is_a_client_error(arm: Robot) -> None:
-    with pytest.raises(ClientError, match="unknown mode 'pivto'; modes: hold, hand-guide, pivot, teleop"):
+    with pytest.raises(
+        ClientError, match="unknown mode 'pivto'; modes: hold, hand-guide, pivot, teleop, joint"
+    ):
         arm.set_mode("pivto")
     with pytest.raises(ClientError, match="unknown state 'ON'; states: DISABLED, ENABLED, PAUSED, FAULT"):
         arm.wait_state("ON")
