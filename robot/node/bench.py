@@ -214,7 +214,21 @@ def _measure(
     c0, t0 = cpu_seconds(robot.pid), time.monotonic()
     time.sleep(window_s)
     c1, t1 = cpu_seconds(robot.pid), time.monotonic()
-    msgs = timing.between(t0, t1)
+    return summarise(timing.between(t0, t1), t0, 100.0 * (c1 - c0) / (t1 - t0), window_s, rate_hz, state())
+
+
+def summarise(
+    msgs: list[tuple[float, dict[str, Any]]],
+    t0: float,
+    cpu_pct: float,
+    window_s: float,
+    rate_hz: float,
+    end_state: str,
+) -> RunSample:
+    """One case's sample from the timing messages (arrival time, fields) received in a window that
+    began at ``t0``: lateness from those that describe only the window (2 s in, or half of it), the
+    deadlines missed and the ticks run between its first and last message (old field names read
+    too: a robot from before the pacer's statistics)."""
     late = [m for t, m in msgs if t >= t0 + min(LATENESS_WINDOW_S, window_s / 2)]
 
     def worst(*names: str) -> float | None:
@@ -228,14 +242,14 @@ def _measure(
         missed = int(b["missed_deadlines"]) - int(a["missed_deadlines"])
         ratio = (int(b["ticks"]) - int(a["ticks"])) / ((tb - ta) * rate_hz) if tb > ta else None
     return RunSample(
-        cpu_pct=100.0 * (c1 - c0) / (t1 - t0),
+        cpu_pct=cpu_pct,
         lateness_p50_ms=1e3 * statistics.median(p50s) if p50s else None,
         lateness_p99_ms=worst("lateness_p99_s", "p99_lateness_s"),
         lateness_max_ms=worst("lateness_max_s", "max_lateness_s"),
         missed=missed,
         realtime_ratio=ratio,
         timing_messages=len(msgs),
-        end_state=state(),
+        end_state=end_state,
     )
 
 
