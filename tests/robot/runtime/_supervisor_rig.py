@@ -100,6 +100,10 @@ class Rig:
         self.snap()
         return [k for k, _ in self.events]
 
+    def kinds_and_details(self) -> list[tuple[str, str]]:
+        self.snap()
+        return list(self.events)
+
     def until(self, pred: Callable[[], bool], max_s: float) -> bool:
         for _ in range(round(max_s / DT)):
             if pred():
