@@ -206,8 +206,9 @@ def test_pivot_motion_keeps_the_instrument_roll() -> None:
     for k in range(2250):
         s = max(k * 1e-3 - 1.0, 0.0)
         w = amp * math.sin(2 * math.pi * 0.2 * s)
-        assert servo.set_pivot(pv.PivotPose(w, w, 0.10, 0.0)) is None
+        assert servo.set_target([w, w, 0.10, 0.0], at_s=k * 1e-3) == ""
         q_cmd = servo.step()
+        assert servo.refused is None, servo.refused
         u[:6] = ctrl.step(frame.arm_encoder_rad, frame.pressure_gauge_pa, q_cmd)
         frame = plant.step(u)
         q = plant.truth().arm_q_rad
