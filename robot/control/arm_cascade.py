@@ -153,15 +153,16 @@ class ArmCascade:
         self.direct = True
 
     def advance(self) -> F64:
-        """This tick's setpoint (a copy): on toward the goal within the limits, or the direct one."""
+        """This tick's setpoint: on toward the goal within the limits, or the direct one. The array
+        is replaced, never changed in place, by the cascade: read it, do not write it."""
         if not self.direct:
             if self._waypoints and self.arrived():
                 self.goal = self._waypoints.pop(0)
-            self.q_cmd, self.qd_cmd = limit_motion(
+            q, self.qd_cmd = limit_motion(
                 self.q_cmd, self.qd_cmd, self.goal, self.v_max, self.a_max, self.dt_s, self._goal_qd
             )
-            self.q_cmd = np.clip(self.q_cmd, self.q_lo, self.q_hi)
-        return self.q_cmd.copy()
+            self.q_cmd = np.minimum(np.maximum(q, self.q_lo), self.q_hi)
+        return self.q_cmd
 
     def _still_goal(self) -> None:
         self._following = False

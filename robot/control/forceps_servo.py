@@ -44,7 +44,6 @@ class Forceps:
         self.step_rad = s.forceps_rate_rad_s * dt_s
         self.jump_max_rad = s.forceps_servo_jump_max_rad
         self.phi_cmd = np.zeros(3)
-        """This tick's setpoint in the mechanical joints phi, rad."""
         self.goal: F64 | None = None
         """A goal in phi approached at the rate limit, or None."""
         self.phi = np.zeros(3)
@@ -56,9 +55,19 @@ class Forceps:
         return self.controller.estimate
 
     @property
+    def phi_cmd(self) -> F64:
+        """This tick's setpoint in the mechanical joints phi, rad."""
+        return self._phi_cmd
+
+    @phi_cmd.setter
+    def phi_cmd(self, phi: F64) -> None:
+        self._phi_cmd = phi
+        self._q_cmd = fm.q_from_phi(phi)  # once per change, not every tick
+
+    @property
     def q_cmd(self) -> F64:
-        """The setpoint in (q1, q2, q3), rad."""
-        return fm.q_from_phi(self.phi_cmd)
+        """The setpoint in (q1, q2, q3), rad (a copy)."""
+        return self._q_cmd.copy()
 
     @property
     def q(self) -> F64:
@@ -123,6 +132,7 @@ class Forceps:
             q = self.q_cmd
             q[2] = opening_rad
             self.phi_cmd = fm.phi_from_q(q)
-        elif moving and self.goal is not None:
-            self.phi_cmd = self.phi_cmd + np.clip(self.goal - self.phi_cmd, -self.step_rad, self.step_rad)
-        return self.controller.step(pot_m, p_gauge, self.q_cmd)
+        elif moving and self.goal is not None and not np.array_equal(self.goal, self._phi_cmd):
+            step = np.minimum(np.maximum(self.goal - self._phi_cmd, -self.step_rad), self.step_rad)
+            self.phi_cmd = self._phi_cmd + step
+        return self.controller.step(pot_m, p_gauge, self._q_cmd)

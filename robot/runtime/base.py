@@ -118,6 +118,8 @@ class SupervisorBase:
         self._still_q: F64 | None = None
         self._still_since = 0.0
         self._track_since = np.full(6, np.nan)
+        """Since when each joint has been beyond tracking_error_rad (NaN: it is not)."""
+        self._tracking = False
         self.volts = SAFE_VOLTS.copy()
         self.streams = {name: Stream(name) for name in ("pivot", "arm", "forceps", "grasp")}
 
@@ -217,6 +219,8 @@ class SupervisorBase:
                     self._watch_streams(now_s)
                 if not self.closed.all():
                     volts = self._control(self.frame, now_s)
+                    if self.closed.any():
+                        volts[self.closed] = SAFE_VOLTS[self.closed]
             self.volts = volts
             frame = self.io.exchange(volts, self.vented)
             if frame is not None and frame.seq != self._last_seq:
@@ -268,13 +272,14 @@ class SupervisorBase:
 
     def _measure(self, f: SensorFrame, now_s: float) -> None:
         q_new = np.array(f.arm_encoder_rad, dtype=float)
-        self.qd = (q_new - self.q) / self.dt_s if self.frame is not None else np.zeros(6)
+        self.qd = (q_new - self.q) * self.rate_hz if self.frame is not None else np.zeros(6)
         self.q = q_new
         self.frame = f
         self._frame_s = now_s
         self._last_seq = f.seq
-        # still: every joint within half the band of where the window began
-        if self._still_q is None or float(np.max(np.abs(q_new - self._still_q))) > self.s.still_band_rad / 2:
+        # still: every joint within half the band of where the window began (ndarray methods, not
+        # numpy's Python-level wrappers: this runs every tick)
+        if self._still_q is None or float(abs(q_new - self._still_q).max()) > self.s.still_band_rad / 2:
             self._still_q = q_new
             self._still_since = now_s
         self.forceps.measure(f.forceps_pot_m)
@@ -305,18 +310,17 @@ class SupervisorBase:
         else:
             step = self.grasp.teleop if teleop else self.grasp.hold
             volts[SLAVE_VALVE], volts[MASTER_VALVE] = step(f.grasper_encoder_m, x_m, p)
-        volts[self.closed] = SAFE_VOLTS[self.closed]
         return volts
 
     def _tracking_watchdog(self, q: F64, q_ref: F64, compliant: bool, now_s: float) -> None:
-        if compliant:
-            self._track_since[:] = np.nan
+        off = abs(q_ref - q)
+        if compliant or float(off.max()) <= self.s.tracking_error_rad:
+            if self._tracking:
+                self._track_since[:] = np.nan
+                self._tracking = False
             return
-        off = np.abs(q_ref - q)
+        self._tracking = True
         bad = off > self.s.tracking_error_rad
-        if not bad.any():
-            self._track_since[:] = np.nan
-            return
         self._track_since = np.where(
             bad, np.where(np.isnan(self._track_since), now_s, self._track_since), np.nan
         )

@@ -46,9 +46,10 @@ def frame_faults(f: SensorFrame, s: SafetyParams) -> list[Fault]:
     """The implausible readings of one frame, each closing the valve of its own actuator: a chamber
     reading above ``pressure_max_gauge_pa`` (its force loop is blind), a joint whose encoder and
     potentiometer disagree by more than ``encoder_pot_disagreement_rad`` (its position is unknown)."""
-    out = []
-    peak = f.pressure_gauge_pa.max(axis=1)
-    if float(peak.max()) > s.pressure_max_gauge_pa:
+    out: list[Fault] = []
+    # every tick: one reduction each while all is well, the per-actuator work only past a limit
+    if float(f.pressure_gauge_pa.max()) > s.pressure_max_gauge_pa:
+        peak = f.pressure_gauge_pa.max(axis=1)
         for i in np.flatnonzero(peak > s.pressure_max_gauge_pa):
             j = int(i)
             out.append(
@@ -59,7 +60,7 @@ def frame_faults(f: SensorFrame, s: SafetyParams) -> list[Fault]:
                     j,
                 )
             )
-    gap = np.abs(f.arm_encoder_rad - f.arm_pot_rad)
+    gap = abs(f.arm_encoder_rad - f.arm_pot_rad)
     if float(gap.max()) > s.encoder_pot_disagreement_rad:
         for i in np.flatnonzero(gap > s.encoder_pot_disagreement_rad):
             j = int(i)
