@@ -24,6 +24,7 @@ from conftest import ROBOT, Stack
 from PIL import Image
 from playwright.sync_api import Browser, BrowserContext, Locator, Page, ViewportSize, expect, sync_playwright
 from playwright.sync_api import TimeoutError as PlaywrightTimeoutError
+from pneuma.server.soak import frame_cap_js
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(400)]
 
@@ -42,26 +43,7 @@ PAGE_FPS = 5
 """Animation frames per second the pages may draw. SwiftShader draws on the CPU: left free, the page
 draws flat out (2 or 3 frames a second on two loaded cores) and answers a click 2-15 s late; capped at 5
 it mostly answers within a second, and the scene still draws (which the first test checks)."""
-FRAME_CAP_JS = f"""(() => {{
-  const period = 1000 / {PAGE_FPS}, raf = window.requestAnimationFrame.bind(window);
-  let queue = new Map(), seq = 0, scheduled = false, last = 0;
-  const flush = (ts) => {{
-    scheduled = false;
-    last = performance.now();
-    const q = queue;
-    queue = new Map();
-    q.forEach((cb) => cb(ts));
-  }};
-  window.requestAnimationFrame = (cb) => {{
-    queue.set(++seq, cb);
-    if (!scheduled) {{
-      scheduled = true;
-      setTimeout(() => raf(flush), Math.max(0, last + period - performance.now()));
-    }}
-    return seq;
-  }};
-  window.cancelAnimationFrame = (id) => queue.delete(id);
-}})();"""
+FRAME_CAP_JS = frame_cap_js(PAGE_FPS)
 """One shared frame for every requestAnimationFrame caller, at most PAGE_FPS times a second (Playwright's
 own checks run in their own world, with the browser's requestAnimationFrame)."""
 API = f"/api/robots/{ROBOT}"
