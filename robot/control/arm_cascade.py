@@ -81,6 +81,8 @@ class ArmCascade:
         self.goal = self.q_cmd.copy()
         """Where a move goes (the last of its waypoints), rad."""
         self._waypoints: list[F64] = []
+        self._home: F64 | None = None
+        """The goal of a move home while it goes on: its held joints may follow the arm toward it."""
         self._following = False
         self._goal_qd = np.zeros(6)
         self.direct = False
@@ -107,6 +109,30 @@ class ArmCascade:
         self.goal = path[0]
         self._waypoints = path[1:]
         self.direct = False
+
+    def move_home(self, home_rad: F64) -> None:
+        """Move home along :func:`home_path`, group by group. A joint held for a later group that
+        the arm's motion carries toward home (the wrist swung off its stop as the forearm lowers)
+        is let go that way: its held setpoint follows it, never away from home, so its drive does
+        not fight the arm back to where it was (a tracking fault)."""
+        self.move_to(home_rad, via=home_path(self.q_cmd, home_rad))
+        self._home = np.clip(np.asarray(home_rad, dtype=float), self.q_lo, self.q_hi)
+
+    def _let_held_joints_go_home(self, q_rad: F64) -> None:
+        home = self._home
+        assert home is not None
+        held = self.goal != home
+        if not held.any():
+            return
+        gone = q_rad - self.q_cmd
+        toward = held & (gone * (home - self.q_cmd) > 0.0) & (np.abs(gone) < np.abs(home - self.q_cmd))
+        if not toward.any():
+            return
+        # new arrays, never changed in place (the setpoint's readers hold this tick's)
+        self.q_cmd = np.where(toward, q_rad, self.q_cmd)
+        self.goal = np.where(toward, q_rad, self.goal)
+        self._waypoints = [np.where(toward & (q != home), q_rad, q) for q in self._waypoints]
+        self.qd_cmd = np.where(toward, 0.0, self.qd_cmd)
 
     def follow(self, goal_rad: F64) -> None:
         """A goal that moves each tick (the pivot servo's): followed within the limits, its
@@ -165,6 +191,7 @@ class ArmCascade:
         return self.q_cmd
 
     def _still_goal(self) -> None:
+        self._home = None
         self._following = False
         self._goal_qd = np.zeros(6)
 
@@ -189,5 +216,7 @@ class ArmCascade:
             self._waypoints = []
             self.direct = False
             self._still_goal()
+        elif self._home is not None and not self.direct:
+            self._let_held_joints_go_home(np.asarray(q_rad, dtype=float))
         self.q_ref = np.asarray(q_ref, dtype=float)
         return self.controller.step(q_rad, p_gauge, self.q_ref, compliant=compliant)

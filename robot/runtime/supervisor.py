@@ -18,7 +18,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from pneuma.robot.control.arm_cascade import home_path
 from pneuma.robot.control.limits import Checked, as_setpoint
 from pneuma.robot.control.pivot import PivotServo
 from pneuma.robot.io import SimControls
@@ -146,8 +145,8 @@ class Supervisor(SupervisorBase):
     def home(self) -> Result:
         """Move, in hold mode and within the joint speed and acceleration limits, to the nominal
         pivot pose from anywhere inside the joint limits: the arm first, then the wrist
-        (:func:`home_path`). Refused with the tool inserted about a registered RCM: the move is in
-        joint space, not about the RCM."""
+        (:meth:`ArmCascade.move_home`). Refused with the tool inserted about a registered RCM: the
+        move is in joint space, not about the RCM."""
         with self.lock:
             if self.state != State.ENABLED or self.mode != Mode.HOLD:
                 return Result(
@@ -161,7 +160,7 @@ class Supervisor(SupervisorBase):
                     f"home moves the arm in joint space, not about the RCM: {inserted}; withdraw it first",
                 )
             home = np.array(self.p.pivot.nominal_joints_rad)
-            self.arm.move_to(home, via=home_path(self.arm.q_cmd, home))
+            self.arm.move_home(home)
             self._event("home")
             return OK
 

@@ -272,7 +272,11 @@ def test_register_rcm_from_the_page(context: BrowserContext, clean: Stack) -> No
 
     refusals: list[str] = []
     for _ in range(3):  # "still" can lapse between the page showing it and the click reaching the robot
-        expect(register).to_be_enabled(timeout=REGISTER_TIMEOUT_MS)
+        try:
+            expect(register).to_be_enabled(timeout=REGISTER_TIMEOUT_MS)
+        except AssertionError:
+            said = s.state()["operating_state"]
+            raise AssertionError(f"Register RCM stayed disabled; the robot says {said}") from None
         expect(page.get_by_text("ready: the tool tip becomes the RCM")).to_be_visible()
         entry = click_to_robot(page, s, register, "register_rcm")
         if entry["ok"]:

@@ -12,7 +12,7 @@ import pytest
 from _supervisor_rig import DT, Rig, TestIO
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
-from pneuma.robot.control.arm_cascade import HOME_ORDER, home_path
+from pneuma.robot.control.arm_cascade import HOME_ORDER, ArmCascade, home_path
 from pneuma.robot.model.params import NOMINAL
 from pneuma.robot.protocol import Mode, State
 
@@ -108,3 +108,40 @@ def test_home_is_refused_with_the_tool_inserted_about_the_rcm() -> None:
     assert not r.ok and "not about the RCM" in r.reason and "inserted" in r.reason, r.reason
     rig.run(10 * DT)
     np.testing.assert_array_equal(rig.snap().q_setpoint, q)
+
+
+def test_home_from_the_wrist_on_its_low_stop_with_the_forearm_half_raised() -> None:
+    """Where the console's arm came to rest after a pivot run (q2 47 deg, the wrist on its -75 deg
+    stop), home arrives without a fault."""
+    q = np.clip(np.radians([0.0, -56.9, 47.3, 0.0, -75.0, 0.0]), LO, HI)
+    _home_from(q)
+
+
+def test_a_joint_held_for_a_later_group_is_let_go_toward_home_only() -> None:
+    """The console's robot faulted (q4 35 deg from its setpoint) homing from the wrist's low stop:
+    lowering the forearm swung the wrist up toward home while its setpoint held it at the stop. A
+    held joint the arm carries toward home has its setpoint follow it; carried away from home, or
+    past it, the setpoint holds."""
+    arm = ArmCascade(NOMINAL, DT)
+    start = np.radians([0.0, -56.9, 47.3, 0.0, -74.0, 0.0])
+    arm.reset(start)
+    arm.move_home(HOME)
+    p = np.zeros((11, 2))
+    q = start.copy()
+    q[4] = math.radians(-50.0)  # toward home (-30 deg): followed
+    arm.advance()
+    arm.step(q, p, arm.q_cmd)
+    assert arm.q_cmd[4] == pytest.approx(q[4])
+    assert all(w[4] == pytest.approx(q[4]) for w in arm._waypoints[:-1])
+    q[4] = math.radians(-60.0)  # back, away from home: held where it was let go
+    arm.advance()
+    arm.step(q, p, arm.q_cmd)
+    assert arm.q_cmd[4] == pytest.approx(math.radians(-50.0))
+    q[4] = math.radians(-10.0)  # past home: held
+    arm.advance()
+    arm.step(q, p, arm.q_cmd)
+    assert arm.q_cmd[4] == pytest.approx(math.radians(-50.0))
+    arm.freeze()  # any other move ends it
+    q[4] = math.radians(-40.0)
+    arm.step(q, p, arm.q_cmd)
+    assert arm.q_cmd[4] == pytest.approx(math.radians(-50.0))
