@@ -15,6 +15,7 @@ import math
 import numba
 import numpy as np
 from numpy.typing import NDArray
+from pneuma.robot.control import ik_kernel
 from pneuma.robot.model import arm as _arm
 
 F64 = NDArray[np.float64]
@@ -482,4 +483,5 @@ def warm_up() -> None:
         np.ones((AC_ROWS, 6)), np.ones(AS_N), np.zeros((A_ROWS, 6)), np.zeros(2, dtype=np.bool_), np.zeros(6),
     )  # fmt: skip
     limit_motion(v6, v6, v6, v6, v6, 1e-3, v6, np.zeros(6), np.zeros(6))
+    ik_kernel.warm_up()
     _warm = True

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from pneuma.robot.control.ik_kernel import PivotSolver
 from pneuma.robot.control.limits import limit_motion
 from pneuma.robot.model import arm as am
 from pneuma.robot.model import pivot as pv
@@ -95,6 +96,7 @@ class PivotServo:
         self._ik_from = q0.copy()
         self._ik_to = q0.copy()
         self._phase = 0
+        self._solver = PivotSolver(params)
         self.refused: PivotRefusal | None = None
         """The refusal of the latest :meth:`step`, if it refused."""
         self.last_refusal: PivotRefusal | None = None
@@ -134,7 +136,9 @@ class PivotServo:
         pivot rate limits and is solved every ``IK_EVERY_TICKS`` ticks."""
         self.refused = None
         if self._left_s > 0.0:
-            self.target = np.clip(self.target + self.target_v * self.dt_s, self._box_lo, self._box_hi)
+            # np.clip's result by its two ufuncs (np.clip's Python wrapper costs more than the work)
+            moved = self.target + self.target_v * self.dt_s
+            self.target = np.minimum(np.maximum(moved, self._box_lo), self._box_hi)
             self._left_s -= self.dt_s
         else:
             self.target_v = np.zeros(4)
@@ -151,7 +155,7 @@ class PivotServo:
             self._ik_from = self._ik_to = self.q_goal.copy()
             self._seg_v = np.zeros(6)
             return self.q_goal.copy()
-        sol = pv.solve(self.rcm, pv.PivotPose.from_array(self.cmd), self.p, q_seed=self.q_goal)
+        sol = self._solver.solve(self.rcm, pv.PivotPose.from_array(self.cmd), self.q_goal)
         reason = sol.ik.reason
         jump = float(np.max(np.abs(sol.ik.joints_rad - self.q_goal)))
         if sol.ik.reachable and jump > MAX_IK_JUMP_RAD:
@@ -183,12 +187,15 @@ class PivotServo:
         """The largest fraction k <= 1 of the joint step ``dq`` of the next segment that keeps the
         joints within their speed limits and, where it can, their acceleration limits (the arm
         cascade would otherwise bend the path off the RCM to keep them)."""
-        v = dq / self._seg_s
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            k_hi = min(1.0, float(np.min(np.where(v != 0, self.qd_max / np.abs(v), np.inf))))
-            a = self.qdd_max * self._seg_s
-            lo = (self._seg_v - a) / v
-            hi = (self._seg_v + a) / v
-            upper = np.where(v > 0, hi, lo)
-            k_acc = float(np.min(np.where(v != 0, upper, np.inf)))
+        k_hi = k_acc = math.inf  # over the joints that move; in floats: 6 values, 200 times a second
+        for dq_i, qd_max, qdd_max, seg_v in zip(
+            dq.tolist(), self.qd_max.tolist(), self.qdd_max.tolist(), self._seg_v.tolist(), strict=True
+        ):
+            v = dq_i / self._seg_s
+            if v == 0.0:
+                continue
+            k_hi = min(k_hi, qd_max / abs(v))
+            a = qdd_max * self._seg_s
+            k_acc = min(k_acc, (seg_v + a) / v if v > 0 else (seg_v - a) / v)
+        k_hi = min(1.0, k_hi)
         return max(0.0, min(k_hi, k_acc))

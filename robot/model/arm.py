@@ -10,19 +10,21 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from pneuma.robot.model.arm_frames import FRAME_ROWS, frames_core
+from pneuma.robot.model.arm_frames import FRAME_ROWS
+from pneuma.robot.model.arm_frames import frames_core as frames_core  # the plant compiles it from here
+from pneuma.robot.model.arm_ik import (
+    IK_NEEDS_FIT,
+    IK_ORIENTATION_TOLERANCE_RAD,
+    IK_POSITION_TOLERANCE_M,
+    ik_core,
+    planar_residual_core,
+)
 from pneuma.robot.model.params import NOMINAL, ArmParams, SliderCrank
-from pneuma.robot.model.rotations import Mat3, angle_between, elementary, rot
+from pneuma.robot.model.rotations import Mat3, angle_between, elementary
 from scipy.optimize import least_squares
 
 Vec = NDArray[np.float64]
 
-IK_POSITION_TOLERANCE_M = 1e-6
-"""A solution whose tip misses the target by more than this is not a solution (1 um: far below the
-2 um encoder resolution of the system, far above the solver's round-off)."""
-IK_ORIENTATION_TOLERANCE_RAD = 1e-6
-WRIST_SINGULAR_SIN = 1e-6
-"""|sin q4| below this: the shaft is parallel to the forearm and q3, q5 are not separable."""
 JOINT_NAMES = ("q0", "q1", "q2", "q3", "q4", "q5")
 
 
@@ -131,59 +133,6 @@ class IKResult:
     """Empty when reachable; otherwise which limit or which part of the workspace failed."""
 
 
-def _planar_closed_form(y: float, z: float, arm: ArmParams) -> list[tuple[float, float]]:
-    """Both elbow branches of the J1-J2 plane problem, eq. (6), by the law of cosines."""
-    g = arm.geometry
-    L2e = math.hypot(g.L2_m, g.l2_m)
-    gamma = math.atan2(g.l2_m, g.L2_m)  # forearm vector [L2, -l2] sits gamma below the q2 direction
-    rho2 = y * y + z * z
-    c = (rho2 - g.L1_m**2 - L2e**2) / (2.0 * g.L1_m * L2e)
-    c = min(1.0, max(-1.0, c))
-    out = []
-    for rel in (math.acos(c), -math.acos(c)):  # rel = (q2 - gamma) - q1, the elbow angle
-        q1 = math.atan2(z, y) - math.atan2(L2e * math.sin(rel), g.L1_m + L2e * math.cos(rel))
-        out.append((q1, q1 + rel + gamma))
-    return out
-
-
-def _planar_residual(x: Vec, y: float, z: float, arm: ArmParams) -> Vec:
-    """E_ref of seed 002 eq. (6): the wrist's in-plane position error for (q1, q2)."""
-    g = arm.geometry
-    q1, q2 = x
-    return np.array(
-        [
-            g.L1_m * math.cos(q1) + g.L2_m * math.cos(q2) + g.l2_m * math.sin(q2) - y,
-            g.L1_m * math.sin(q1) + g.L2_m * math.sin(q2) - g.l2_m * math.cos(q2) - z,
-        ]
-    )
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def _wrist_solutions(R_w: Mat3, q3_seed: float) -> list[tuple[float, float, float]]:
-    """q3, q4, q5 from R_w = R3 R4 R5 = Ry(q3) Rx(q4) Ry(q5), eq. (7)-(10).
-
-    Eq. (7) up to the sign convention of R5; q4 from eq. (9)-(10). Both wrist branches are returned;
-    at the singularity (shaft parallel to the forearm) q3 keeps its seed.
-    """
-    s4 = math.hypot(R_w[0, 1], R_w[2, 1])
-    if s4 < WRIST_SINGULAR_SIN:
-        q3 = q3_seed
-        q4 = 0.0 if R_w[1, 1] > 0 else math.pi
-        M = rot("x", q4).T @ rot("y", q3).T @ R_w  # = Ry(q5)
-        return [(q3, q4, math.atan2(M[0, 2], M[0, 0]))]
-    out = []
-    for sign in (1.0, -1.0):
-        q3 = math.atan2(sign * R_w[0, 1], sign * R_w[2, 1])
-        p_t = rot("y", q3).T @ R_w @ np.array([0.0, 1.0, 0.0])  # eq. (10)
-        q4 = math.atan2(p_t[2], p_t[1])  # eq. (9)
-        q5 = math.atan2(sign * R_w[1, 0], -sign * R_w[1, 2])  # eq. (7)
-        out.append((q3, q4, q5))
-    return out
-
-
 def inverse(
     p_base_tip: Vec, R_base_tip: Mat3, arm: ArmParams = NOMINAL.arm, q_seed: Vec | None = None
 ) -> IKResult:
@@ -191,9 +140,10 @@ def inverse(
 
     Follows seed 002 eq. (3)-(10): the wrist point eq. (3); q0 eq. (4) (atan2(-x_w, y_w) for the
     right-handed R0 used here); the J1-J2 plane problem eq. (5)-(6), solved in closed form for both
-    elbow branches and refined by a bounded least-squares minimisation of E_ref within the joint
-    limits; the wrist eq. (7)-(10). Among the candidates the one within limits nearest to ``q_seed``
-    (default: the nominal pivot pose) wins. The residual is checked by forward kinematics.
+    elbow branches, by a bounded least-squares minimisation of E_ref within the joint limits
+    when neither reaches the wrist point; the wrist eq. (7)-(10). Among the candidates the one
+    within limits nearest to ``q_seed`` (default: the nominal pivot pose) wins. The residual is
+    checked by forward kinematics. The equations in scalars: :func:`pneuma.robot.model.arm_ik.ik_core`.
     """
     p_base_tip = np.asarray(p_base_tip, dtype=np.float64)
     R_base_tip = np.asarray(R_base_tip, dtype=np.float64)
@@ -205,49 +155,21 @@ def inverse(
     g, lim = arm.geometry, arm.limits
     lo, hi = np.asarray(lim.q_min_rad), np.asarray(lim.q_max_rad)
 
-    p_w = p_base_tip - R_base_tip @ np.array([0.0, g.Lt_m, 0.0])  # eq. (3)
-    # eq. (4); on the yaw axis itself q0 is free and keeps its seed
-    q0 = math.atan2(-p_w[0], p_w[1]) if math.hypot(p_w[0], p_w[1]) > 1e-9 else float(seed[0])
-    R0 = rot("z", q0)
-    p_w_arm = R0.T @ p_w  # eq. (5): y', z' in the plane of the arm
-    y, z = float(p_w_arm[1]), float(p_w_arm[2])
-
-    candidates: list[Vec] = []
-    # The closed-form branches, clipped into the limits (a branch past a limit by round-off stays);
-    # the bounded minimisation of E_ref only when neither reaches the wrist point.
-    branches = [np.clip([_wrap(a), _wrap(b)], lo[1:3], hi[1:3]) for a, b in _planar_closed_form(y, z, arm)]
-    exact = [x for x in branches if np.all(np.abs(_planar_residual(x, y, z, arm)) <= IK_POSITION_TOLERANCE_M)]
-    if not exact:
-        # Outside the reach within the limits: the nearest point, from the better closed form.
-        start = min(branches, key=lambda x: float(np.linalg.norm(_planar_residual(x, y, z, arm))))
-        sol = least_squares(
-            _planar_residual,
-            start,
-            args=(y, z, arm),
-            bounds=(lo[1:3], hi[1:3]),
-            xtol=1e-15,
-            ftol=1e-15,
-            gtol=1e-15,
-        )
-        exact = [sol.x]
-    for x0 in exact:
-        q1, q2 = (float(v) for v in x0)
-        R_w = rot("x", q2).T @ R0.T @ R_base_tip  # eq. (8)
-        for q3, q4, q5 in _wrist_solutions(R_w, float(seed[3])):
-            candidates.append(np.array([q0, q1, q2, q3, q4, q5]))
-
+    planar = np.empty((2, 2))
     frames = np.empty((FRAME_ROWS, 3))
+    best = np.empty(6)
+    args = (p_base_tip, R_base_tip, g.L1_m, g.L2_m, g.l2_m, g.Lt_m, lo, hi, seed, planar)
+    status, _, _, y, z = ik_core(*args, False, frames, best)
+    if status == IK_NEEDS_FIT:
+        # Outside the reach within the limits: the nearest point by a bounded minimisation of E_ref
+        # eq. (6), from the better closed form.
+        def e_ref(x: Vec) -> Vec:
+            return np.array(planar_residual_core(x[0], x[1], y, z, g.L1_m, g.L2_m, g.l2_m))
 
-    def score(q: Vec) -> tuple[int, float]:
-        """Valid solutions first, nearest the seed; otherwise the smallest miss."""
-        a, b, c, d, e, f = (float(v) for v in q)
-        frames_core(a, b, c, d, e, f, g.L1_m, g.L2_m, g.l2_m, g.Lt_m, frames)  # the tip alone
-        err = float(np.linalg.norm(frames[8] - p_base_tip))
-        if not limit_violations(q, arm) and err <= IK_POSITION_TOLERANCE_M:
-            return (0, float(np.linalg.norm(q - seed)))
-        return (1, err)
-
-    best = min(candidates, key=score)
+        start = min(planar, key=lambda x: float(np.linalg.norm(e_ref(x))))
+        sol = least_squares(e_ref, start, bounds=(lo[1:3], hi[1:3]), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        planar[0] = sol.x
+        ik_core(*args, True, frames, best)
     pose = forward(best, arm)
     residual = float(np.linalg.norm(pose.p_base_tip - p_base_tip))
     ang = angle_between(pose.R_base_tip, R_base_tip)

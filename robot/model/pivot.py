@@ -65,9 +65,12 @@ def pivot_from_tip(p_base_rcm: Vec, p_base_tip: Vec, R_base_tip: Mat3) -> PivotP
 
 def rcm_error_m(p_base_rcm: Vec, p_base_tip: Vec, R_base_tip: Mat3) -> float:
     """Distance of the shaft line (through the tip along its +y axis) from the RCM point."""
-    axis = np.asarray(R_base_tip)[:, 1]
-    d = np.asarray(p_base_rcm, dtype=np.float64) - np.asarray(p_base_tip, dtype=np.float64)
-    return float(np.linalg.norm(np.cross(d, axis)))
+    a0, a1, a2 = np.asarray(R_base_tip, dtype=np.float64)[:, 1].tolist()
+    rcm, tip = np.asarray(p_base_rcm, dtype=np.float64), np.asarray(p_base_tip, dtype=np.float64)
+    d0, d1, d2 = (rcm - tip).tolist()
+    # |d x axis| in floats (np.cross costs tens of us a call; the snapshot asks 150 times a second)
+    c0, c1, c2 = d1 * a2 - d2 * a1, d2 * a0 - d0 * a2, d0 * a1 - d1 * a0
+    return math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
 
 
 def default_rcm(params: RobotParams = NOMINAL) -> Vec:
