@@ -82,6 +82,54 @@ def add_connect_option(
         p.add_argument("--connect", metavar="ENDPOINT", default=default, help=help)
 
 
+def add_network_options(p: argparse.ArgumentParser, role: str) -> None:
+    """``--router ENDPOINT``, ``--certs DIR``, ``--role ROLE``: join through a router (``pneuma router``)
+    instead of the loopback default, over mutual TLS with ``role``'s certificate (``pneuma certs``)."""
+    p.add_argument(
+        "--router",
+        metavar="ENDPOINT",
+        help="join through the Zenoh router at ENDPOINT (pneuma router), as a Zenoh client of it",
+    )
+    p.add_argument(
+        "--certs",
+        type=Path,
+        metavar="DIR",
+        help="mutual TLS with the certificates `pneuma certs` made in DIR: its ca.pem and the role's "
+        "ROLE.pem and ROLE.key; tcp/ endpoints become tls/",
+    )
+    p.add_argument("--role", help=f"the certificate to use from --certs (default {role})")
+
+
+def network(args: argparse.Namespace, role: str) -> tuple[str | None, Any]:
+    """``--router`` and the role's certificate files from ``--certs`` (``args.role`` or ``role``), or
+    None; a ParameterError naming what is missing."""
+    from pneuma.robot.node.certs import CertError, role_files
+
+    router, certs, given = (
+        getattr(args, "router", None),
+        getattr(args, "certs", None),
+        getattr(args, "role", None),
+    )
+    if certs is None:
+        if given:
+            raise ParameterError("--role picks a certificate from --certs DIR: give --certs too")
+        return router, None
+    if not certs.is_dir():
+        raise ParameterError(f"--certs {certs}: no such directory (make one with `pneuma certs --out DIR`)")
+    try:
+        return router, role_files(certs, given or role)
+    except CertError as exc:
+        raise ParameterError(str(exc)) from None
+
+
+def network_argv(args: argparse.Namespace, role: str | None = None) -> list[str]:
+    """``--router``, ``--certs`` (and ``--role``) again, for a child process (``pneuma up``)."""
+    out = ["--router", args.router] if getattr(args, "router", None) else []
+    if getattr(args, "certs", None) is not None:
+        out += ["--certs", str(args.certs.resolve()), *(["--role", role] if role else [])]
+    return out
+
+
 def add_calibration_option(p: argparse.ArgumentParser) -> None:
     """``--calibration FILE`` (repeatable), as ``pneuma robot`` and ``pneuma up`` take it."""
     p.add_argument(
@@ -163,34 +211,52 @@ def load_calibrations(paths: list[Path]) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------ Zenoh sessions
-def listen_where(listen: str | None, zenoh_config: Path | None) -> str:
-    """Where a listening session is, as a ready line says it."""
-    return listen or (ENDPOINT_TEXT if zenoh_config is None else str(zenoh_config))
+def listen_where(
+    listen: str | None, zenoh_config: Path | None, router: str | None = None, tls: Any = None
+) -> str:
+    """Where a listening session is (or the router it joins), as a ready line says it."""
+    where = listen or (ENDPOINT_TEXT if zenoh_config is None else str(zenoh_config))
+    where = f"router {router}" if router else where
+    return where if tls is None else f"{where}, tls as {tls.role}"
 
 
-def open_listening(zenoh_config: Path | None, listen: str | None) -> Any:
-    """A Zenoh session listening on ``listen`` (or as the config file says), as the robot's."""
+def open_listening(
+    zenoh_config: Path | None, listen: str | None, router: str | None = None, tls: Any = None
+) -> Any:
+    """A Zenoh session listening on ``listen`` (or as the config file says), as the robot's; through
+    ``router`` instead, if given; over mutual TLS with ``tls`` (``pneuma.robot.node.certs.RoleFiles``)."""
     import zenoh
     from pneuma.robot.node.config import robot_config
 
     check_zenoh_config(zenoh_config)
+    if router and listen:
+        raise ParameterError(f"--router {router} and --listen {listen}: through a router it listens nowhere")
     try:
-        return zenoh.open(robot_config(zenoh_config, listen))
-    except zenoh.ZError as exc:
-        raise ParameterError(
-            f"cannot open the Zenoh session listening on {listen_where(listen, zenoh_config)}: {exc}"
-        ) from None
+        return zenoh.open(robot_config(zenoh_config, listen, router, tls))
+    except (zenoh.ZError, ValueError) as exc:
+        where = listen_where(listen, zenoh_config, router, tls)
+        raise ParameterError(f"cannot open the Zenoh session on {where}: {exc}") from None
 
 
-def open_connected(connect: str | None, zenoh_config: Path | None, timestamped: bool = False) -> Any:
-    """A Zenoh session connected to ``connect`` (default the robot's endpoint), or as the config file
-    says; ``timestamped`` turns Zenoh's timestamps on (a recorder's)."""
+def open_connected(
+    connect: str | None,
+    zenoh_config: Path | None,
+    timestamped: bool = False,
+    router: str | None = None,
+    tls: Any = None,
+) -> Any:
+    """A Zenoh session connected to ``connect`` (default the robot's endpoint), or through
+    ``router``, or as the config file says; ``tls`` as in :func:`open_listening`; ``timestamped``
+    turns Zenoh's timestamps on (a recorder's)."""
     import zenoh
     from pneuma.robot.node.config import DEFAULT_ENDPOINT, client_config
 
     check_zenoh_config(zenoh_config)
     endpoint = connect or DEFAULT_ENDPOINT
-    config = client_config(endpoint, zenoh_config)
+    try:
+        config = client_config(endpoint, zenoh_config, router, tls)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
     if timestamped:
         from pneuma.robot.recording.writer import timestamping
 
@@ -198,7 +264,8 @@ def open_connected(connect: str | None, zenoh_config: Path | None, timestamped: 
     try:
         return zenoh.open(config)
     except zenoh.ZError as exc:
-        raise ParameterError(f"cannot open a Zenoh session to {endpoint}: {exc}") from None
+        where = f"router {router}" if router else endpoint
+        raise ParameterError(f"cannot open a Zenoh session to {where}: {exc}") from None
 
 
 # ----------------------------------------------------------------------------- running, stopping
@@ -351,10 +418,13 @@ def start_console(
     host: str = "127.0.0.1",
     robot: list[str] | None = None,
     tls: Any = None,
+    network: list[str] | None = None,
 ) -> Stack:
     """Start ``pneuma server`` connected to ``endpoint`` (after ``pneuma ROBOT...`` if ``robot`` is
     given) and wait until the console shows ``robot_id``; fresh ``up-operator`` and ``up-monitor``
-    tokens. A busy port is an error naming it; what was started is stopped if anything fails."""
+    tokens. ``network``: the console's ``--router``/``--certs`` options (:func:`network_argv`), in
+    place of ``--connect`` when they name a router. A busy port is an error naming it; what was
+    started is stopped if anything fails."""
     from pneuma.server.access.tokens import TokenStore
     from pneuma.server.home import tokens_path
     from pneuma.server.service import check_port_free
@@ -369,7 +439,9 @@ def start_console(
     try:
         if robot is not None:
             children.append(Child("robot", [*PNEUMA, *robot]))
-        server_argv = [*PNEUMA, "server", "--connect", endpoint, "--host", host, "--port", str(port)]
+        network = network or []
+        joins = [] if "--router" in network else ["--connect", endpoint]
+        server_argv = [*PNEUMA, "server", *joins, *network, "--host", host, "--port", str(port)]
         if tls is not None:  # HTTPS (pneuma.server.tls.TlsFiles)
             server_argv += ["--tls", "--cert", str(tls.cert), "--key", str(tls.key)]
         children.append(Child("server", server_argv))
@@ -394,25 +466,33 @@ def start_sim_stack(
     robot_args: list[str] | None = None,
     tls: Any = None,
     servo_timeout_ms: float = CONSOLE_SERVO_TIMEOUT_MS,
+    network: tuple[list[str], list[str]] = ([], []),
 ) -> Stack:
     """A simulated ``pneuma robot`` listening on ``zenoh_listen`` (with ``robot_args``) and a console
-    on it, ready. Its servo watchdog is :data:`CONSOLE_SERVO_TIMEOUT_MS` unless told."""
+    on it, ready. Its servo watchdog is :data:`CONSOLE_SERVO_TIMEOUT_MS` unless told. ``network``:
+    the robot's and the console's ``--router``/``--certs`` options; with a router the robot joins it
+    and listens nowhere."""
     from pneuma.server.service import check_port_free
 
     check_id(robot_id)
     check_port(port)
     check_port_free(host, port)  # a busy HTTP port is named before a busy Zenoh one
-    zp = endpoint_host_port(zenoh_listen)
-    if zp is None:
-        raise ParameterError(f"--zenoh-listen {zenoh_listen!r}: expected tcp/HOST:PORT")
-    try:
-        check_port_free(*zp)
-    except ParameterError:
-        raise ParameterError(
-            f"Zenoh port {zp[1]} on {zp[0]} is not free; choose another with --zenoh-listen tcp/HOST:PORT"
-        ) from None
+    robot_net, console_net = network
+    where = ["--listen", zenoh_listen]
+    if "--router" in robot_net:
+        where = []
+    else:
+        zp = endpoint_host_port(zenoh_listen)
+        if zp is None:
+            raise ParameterError(f"--zenoh-listen {zenoh_listen!r}: expected tcp/HOST:PORT")
+        try:
+            check_port_free(*zp)
+        except ParameterError:
+            raise ParameterError(
+                f"Zenoh port {zp[1]} on {zp[0]} is not free; choose another with --zenoh-listen tcp/HOST:PORT"
+            ) from None
     robot = [
-        "robot", "--id", robot_id, "--listen", zenoh_listen, "--instrument", instrument,
+        "robot", "--id", robot_id, *where, *robot_net, "--instrument", instrument,
         "--servo-timeout-ms", f"{servo_timeout_ms:g}", *(robot_args or []),
     ]  # fmt: skip
-    return start_console(zenoh_listen, port, robot_id, host, robot=robot, tls=tls)
+    return start_console(zenoh_listen, port, robot_id, host, robot=robot, tls=tls, network=console_net)

@@ -28,6 +28,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("pneuma.robot.cli.replay_cmd", "play a recording back on Zenoh as if it were the robot"),
     "report": ("pneuma.robot.cli.report_cmd", "write a self-contained HTML report of a recording"),
     "demo": ("pneuma.robot.cli.demo_cmd", "run a scripted demo session (against a console, or its own)"),
+    "router": ("pneuma.robot.cli.router_cmd", "run a Zenoh router with the project's access control"),
+    "certs": ("pneuma.robot.cli.certs_cmd", "make a CA and one certificate per role for mutual TLS"),
 }
 
 

@@ -10,9 +10,12 @@ from pathlib import Path
 from pneuma.robot.cli.common import (
     ENDPOINT_TEXT,
     add_connect_option,
+    add_network_options,
     add_zenoh_config_option,
     check_id,
     check_zenoh_config,
+    listen_where,
+    network,
     open_connected,
     stop_on_signals,
 )
@@ -25,6 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--id", default="arm1", help="robot id (default arm1)")
     add_connect_option(p, f"the robot (or a router) to connect to (default {ENDPOINT_TEXT})")
     add_zenoh_config_option(p)
+    add_network_options(p, "monitor: a recorder only subscribes")
     p.add_argument(
         "--compression",
         choices=["auto", "zstd", "lz4", "none"],
@@ -51,13 +55,15 @@ def run(args: argparse.Namespace) -> int:
         recorder = Recorder(compression=args.compression)
     except RecordingError as exc:
         raise ParameterError(str(exc)) from None
-    session = open_connected(endpoint, args.zenoh_config, timestamped=True)
+    router, tls = network(args, "monitor")
+    session = open_connected(endpoint, args.zenoh_config, timestamped=True, router=router, tls=tls)
+    where = listen_where(endpoint, args.zenoh_config, router, tls)
     stop = stop_on_signals()
     try:
         try:
             recorder.start(session, args.id, args.out, require_info=True)
         except RecordingError as exc:
-            raise ParameterError(f"{exc} (connected to {endpoint})") from None
+            raise ParameterError(f"{exc} (connected to {where})") from None
         until = f"for {args.duration:g} s" if args.duration else "until Ctrl-C"
         print(
             f"pneuma record {args.id}: recording to {args.out} ({recorder.compression}) {until}",

@@ -9,10 +9,13 @@ from pathlib import Path
 from pneuma.robot.cli.common import (
     CONSOLE_PORT,
     add_listen_option,
+    add_network_options,
     add_zenoh_config_option,
     check_id,
     check_zenoh_config,
     listen_where,
+    network,
+    network_argv,
     open_listening,
     start_console,
     stop_on_signals,
@@ -26,6 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_listen_option(p, "as the robot's")
     p.add_argument("--id", help="robot id to replay as (default: the recorded robot's)")
     add_zenoh_config_option(p)
+    add_network_options(p, "robot-<id> of the id it replays as")
     p.add_argument("--loop", action="store_true", help="start again at the end (default: stop and hold)")
     p.add_argument("--paused", action="store_true", help="start paused (play with replay/control)")
     p.add_argument(
@@ -63,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
         f"pneuma replay {rid}: at the end, holding the last frame", file=sys.stderr, flush=True
     )
     try:
-        session = open_listening(args.zenoh_config, args.listen)
+        router, tls = network(args, f"robot-{rid}")
+        session = open_listening(args.zenoh_config, args.listen, router, tls)
     except ParameterError:
         replay.close()
         raise
@@ -76,13 +81,15 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"pneuma replay {replay.id}: ready ({args.file}, {replay.duration_s:.1f} s, {replay.messages} "
             f"messages, speed {replay.speed:g}{', looping' if args.loop else ''}; "
-            f"zenoh on {listen_where(args.listen, args.zenoh_config)}; "
+            f"zenoh on {listen_where(args.listen, args.zenoh_config, router, tls)}; "
             f"control on {replay.id}/{REPLAY_CONTROL})",
             flush=True,
         )
         console = None
         if args.console:  # a console on the replay, as `pneuma up` starts one on a robot
-            console = start_console(args.listen or DEFAULT_ENDPOINT, args.port, replay.id)
+            console = start_console(
+                args.listen or DEFAULT_ENDPOINT, args.port, replay.id, network=network_argv(args, "console")
+            )
             console.print_urls()
         try:
             while not stop.wait(0.2):

@@ -13,8 +13,12 @@ from pathlib import Path
 from pneuma.robot.cli.common import (
     add_calibration_option,
     add_listen_option,
+    add_network_options,
     add_zenoh_config_option,
+    listen_where,
     load_calibrations,
+    network,
+    open_listening,
 )
 from pneuma.robot.errors import ParameterError
 
@@ -37,6 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     add_zenoh_config_option(p)
     add_listen_option(p)
+    add_network_options(p, "robot-<id>")
     p.add_argument(
         "--instrument",
         choices=["wrist-forceps", "grasper"],
@@ -62,11 +67,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import zenoh
     from pneuma.robot.io import RobotIO
     from pneuma.robot.io.device import DeviceIO
     from pneuma.robot.model.params import NOMINAL
-    from pneuma.robot.node.config import DEFAULT_ENDPOINT, robot_config
     from pneuma.robot.node.credential import load_or_issue
     from pneuma.robot.node.node import RobotNode
     from pneuma.robot.protocol import Instrument, check_robot_id
@@ -83,13 +86,8 @@ def run(args: argparse.Namespace) -> int:
     credential, issued = load_or_issue(args.id, args.credential)  # refused if others may read it
     if not 1.0 <= args.publish_hz <= args.rate_hz:
         raise ParameterError(f"--publish-hz {args.publish_hz} outside [1, rate {args.rate_hz}]")
-    if args.zenoh_config is not None and not args.zenoh_config.is_file():
-        raise ParameterError(f"--zenoh-config {args.zenoh_config}: no such file")
-    try:
-        session = zenoh.open(robot_config(args.zenoh_config, args.listen))
-    except zenoh.ZError as exc:
-        where = args.listen or DEFAULT_ENDPOINT
-        raise ParameterError(f"cannot open the Zenoh session listening on {where}: {exc}") from None
+    router, tls = network(args, f"robot-{args.id}")
+    session = open_listening(args.zenoh_config, args.listen, router, tls)
     params = NOMINAL
     safety = NOMINAL.safety
     for flag, value, name in (
@@ -125,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     )
     print(
         f"pneuma robot {args.id}: ready ({io.kind} IO, {args.instrument}, {args.rate_hz:g} Hz, "
-        f"zenoh on {args.listen or (DEFAULT_ENDPOINT if args.zenoh_config is None else args.zenoh_config)})",
+        f"zenoh on {listen_where(args.listen, args.zenoh_config, router, tls)})",
         flush=True,
     )
     try:

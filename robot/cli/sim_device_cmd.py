@@ -9,9 +9,12 @@ import threading
 from pneuma.robot.cli.common import (
     ENDPOINT_TEXT,
     add_connect_option,
+    add_network_options,
     add_zenoh_config_option,
     check_id,
     check_zenoh_config,
+    listen_where,
+    network,
     open_connected,
     stop_on_signals,
 )
@@ -24,6 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         p, f"the robot's endpoint to connect to (default {ENDPOINT_TEXT})", default=ENDPOINT_TEXT
     )
     add_zenoh_config_option(p, "a Zenoh config file instead of --connect")
+    add_network_options(p, "robot-<id>, the robot's own")
     p.add_argument("--rate-hz", type=float, default=1000.0, help="board rate (default 1000)")
     p.add_argument(
         "--watchdog-ms",
@@ -41,14 +45,16 @@ def run(args: argparse.Namespace) -> int:
     if not 10.0 <= args.rate_hz <= 10_000.0:
         raise ParameterError(f"--rate-hz {args.rate_hz} outside [10, 10000]")
     check_zenoh_config(args.zenoh_config)
-    session = open_connected(args.connect, args.zenoh_config)
+    router, tls = network(args, f"robot-{args.id}")
+    session = open_connected(args.connect, args.zenoh_config, router=router, tls=tls)
     if not 5.0 <= args.watchdog_ms <= 1000.0:
         raise ParameterError(f"--watchdog-ms {args.watchdog_ms} outside [5, 1000]")
     device = SimDevice(session, args.id, args.rate_hz, watchdog_s=args.watchdog_ms / 1e3)
     stop = stop_on_signals()
     loop = threading.Thread(target=device.run, args=(stop,), name="sim-device", daemon=True)
     loop.start()
-    print(f"pneuma sim-device {args.id}: ready ({args.rate_hz:g} Hz, raw IO on {args.connect})", flush=True)
+    where = listen_where(args.connect, None, router, tls)
+    print(f"pneuma sim-device {args.id}: ready ({args.rate_hz:g} Hz, raw IO on {where})", flush=True)
     try:
         while not stop.wait(0.2):
             pass

@@ -1,7 +1,8 @@
 """The Python client: a robot through a console's HTTP API, or straight over Zenoh.
 
 from pneuma.robot.client import connect
-with connect("http://127.0.0.1:8000", token=TOKEN) as arm:   # or connect(zenoh="tcp/127.0.0.1:7447")
+with connect("http://127.0.0.1:8000", token=TOKEN) as arm:   # or connect(zenoh="tcp/127.0.0.1:7447"),
+                                                            # or connect(router=EP, certs=DIR, name=NAME)
     arm.take_control()
     arm.enable()
     arm.home()
@@ -41,10 +42,13 @@ def connect(
     zenoh: str | None = None,
     name: str = "script",
     credential: Path | str | None = None,
+    router: str | None = None,
+    certs: Path | str | None = None,
 ) -> Robot:
     """A console at ``url`` (with its ``token``), or, with ``zenoh=ENDPOINT``, the robot directly,
     commanding it with its commander ``credential`` (default: the file ``pneuma robot`` keeps under
-    ``PNEUMA_HOME``)."""
+    ``PNEUMA_HOME``); or the robot through ``router=ENDPOINT`` (``pneuma router``), over mutual TLS
+    with ``certs``' ``script-<name>`` certificate if given (``pneuma certs --script NAME``)."""
     if url is not None:
         if token is None:
             raise ClientError("a console needs a token (pneuma token --role operator)")
@@ -54,4 +58,7 @@ def connect(
     from pneuma.robot.client.zenoh_client import ZenohRobot
 
     path = None if credential is None else Path(credential)
-    return ZenohRobot(robot_id, zenoh or "tcp/127.0.0.1:7447", name, credential=path)
+    cert_dir = None if certs is None else Path(certs)
+    return ZenohRobot(
+        robot_id, zenoh or "tcp/127.0.0.1:7447", name, credential=path, router=router, certs=cert_dir
+    )

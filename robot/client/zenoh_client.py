@@ -13,6 +13,7 @@ from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as 
 from pneuma.robot.client.base import ClientError, Robot, RobotRefusedError
 from pneuma.robot.client.link import STREAM_HZ, RobotLink
 from pneuma.robot.node.auth import CredentialRing
+from pneuma.robot.node.certs import role_files
 from pneuma.robot.node.config import DEFAULT_ENDPOINT, client_config
 from pneuma.robot.node.credential import Credential, CredentialError, load
 
@@ -21,7 +22,9 @@ class ZenohRobot(Robot):
     """``name`` identifies the script to the robot (its commander token and its command log).
     ``credential``: the robot's commander credential file (default: the one ``pneuma robot`` keeps
     under this user's ``PNEUMA_HOME``, read when a command is sent); without it the script reads
-    but cannot command."""
+    but cannot command. ``router``: join through that router (``pneuma router``) instead of
+    ``endpoint``; ``certs``: a ``pneuma certs`` directory, for mutual TLS with its ``role``'s
+    certificate (default ``script-<name>``)."""
 
     def __init__(
         self,
@@ -31,6 +34,9 @@ class ZenohRobot(Robot):
         config_file: Path | None = None,
         timeout_s: float = 5.0,
         credential: Path | None = None,
+        router: str | None = None,
+        certs: Path | None = None,
+        role: str | None = None,
     ) -> None:
         P.check_robot_id(robot_id)
         P.check_robot_id(name)
@@ -41,10 +47,12 @@ class ZenohRobot(Robot):
             creds = CredentialRing() if credential is None else load(Path(credential), robot_id)
         except CredentialError as exc:
             raise ClientError(str(exc)) from None
+        where = f"router {router}" if router else endpoint
         try:
-            self.session = zenoh.open(client_config(endpoint, config_file))
-        except zenoh.ZError as exc:
-            raise ClientError(f"cannot open a Zenoh session to {endpoint}: {exc}") from None
+            tls = None if certs is None else role_files(Path(certs), role or f"script-{name}")
+            self.session = zenoh.open(client_config(endpoint, config_file, router, tls))
+        except (zenoh.ZError, ValueError) as exc:
+            raise ClientError(f"cannot open a Zenoh session to {where}: {exc}") from None
         self.link = RobotLink(self.session, robot_id, name, creds)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._stream, name="pneuma-client-stream", daemon=True)
@@ -53,7 +61,7 @@ class ZenohRobot(Robot):
         while self.link.fetch_info(timeout_s=1.0) is None or self.link.state() is None:
             if time.monotonic() > deadline:
                 self.close()
-                raise ClientError(f"robot {robot_id} did not answer at {endpoint} within {timeout_s:g} s")
+                raise ClientError(f"robot {robot_id} did not answer at {where} within {timeout_s:g} s")
             time.sleep(0.05)
 
     def _stream(self) -> None:
