@@ -14,7 +14,8 @@ import zenoh
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.robot.errors import ParameterError
 from pneuma.robot.node.auth import CredentialRing
-from pneuma.robot.node.config import DEFAULT_ENDPOINT
+from pneuma.robot.node.certs import RoleFiles
+from pneuma.robot.node.config import DEFAULT_ENDPOINT, client_config
 from pneuma.server.access.audit import AuditLog
 from pneuma.server.access.limits import WEB
 from pneuma.server.access.tokens import TokenStore
@@ -42,17 +43,17 @@ NOTIFY_MIN_INTERVAL_S: a flood of refused messages is one notification)."""
 NOTIFY_MIN_INTERVAL_S = 2.0
 
 
-def zenoh_config(connect: list[str], config_file: Path | None) -> zenoh.Config:
-    if config_file is not None:
-        if not config_file.is_file():
-            raise ParameterError(f"--zenoh-config {config_file}: no such file")
-        return zenoh.Config.from_file(str(config_file))
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("connect/endpoints", "[" + ", ".join(f'"{e}"' for e in connect) + "]")
-    conf.insert_json5("listen/endpoints", "[]")
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    return conf
+def zenoh_config(
+    connect: list[str], config_file: Path | None, router: str | None = None, tls: RoleFiles | None = None
+) -> zenoh.Config:
+    """The console's session: a peer of the robots at ``connect``, or a client of ``router``, over
+    mutual TLS with ``tls`` (``pneuma.robot.node.config``, where every session's is built)."""
+    if config_file is not None and not config_file.is_file():
+        raise ParameterError(f"--zenoh-config {config_file}: no such file")
+    try:
+        return client_config(connect, config_file, router, tls)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
 
 
 def check_port_free(host: str, port: int) -> None:
@@ -124,13 +125,16 @@ def build(
     config_file: Path | None = None,
     home: Path | None = None,
     robot_credentials: list[Path] | None = None,
+    router: str | None = None,
+    tls: RoleFiles | None = None,
 ) -> Service:
     """``robot_credentials``: commander credential files (each names its robot); a robot without
-    one is commanded with ``PNEUMA_HOME/robots/<id>/commander.key`` (its own, if it runs here)."""
+    one is commanded with ``PNEUMA_HOME/robots/<id>/commander.key`` (its own, if it runs here).
+    ``router``, ``tls``: through a router, over mutual TLS (:func:`zenoh_config`)."""
     home = home or pneuma_home()
     credentials = CredentialRing(robot_credentials, home)  # a given file unreadable: refused now
     try:
-        session = zenoh.open(zenoh_config(connect or [DEFAULT_ENDPOINT], config_file))
+        session = zenoh.open(zenoh_config(connect or [DEFAULT_ENDPOINT], config_file, router, tls))
     except zenoh.ZError as exc:
         raise ParameterError(f"cannot open the Zenoh session: {exc}") from None
     console = Console(

@@ -9,10 +9,13 @@ from pneuma.robot.cli.common import (
     CONSOLE_PORT,
     ENDPOINT_TEXT,
     add_connect_option,
+    add_network_options,
     add_tls_options,
     add_zenoh_config_option,
     check_port,
+    network,
 )
+from pneuma.robot.errors import ParameterError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,6 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--port", type=int, default=CONSOLE_PORT, help=f"HTTP port (default {CONSOLE_PORT})")
     add_tls_options(p)
+    add_network_options(p, "console; monitor for a console that only watches")
     p.add_argument(
         "--robot-credential",
         action="append",
@@ -44,6 +48,13 @@ def run(args: argparse.Namespace) -> int:
     check_port(args.port)
     service.check_port_free(args.host, args.port)
     files = tls.from_args(args, args.host)
-    svc = service.build(args.connect, args.zenoh_config, robot_credentials=args.robot_credential)
+    router, zenoh_tls = network(args, "console")
+    if router and args.connect:
+        raise ParameterError(
+            f"--router {router} and --connect: give one (through a router it reaches every robot)"
+        )
+    svc = service.build(
+        args.connect, args.zenoh_config, robot_credentials=args.robot_credential, router=router, tls=zenoh_tls
+    )
     service.serve(svc, args.host, args.port, tls=files)
     return 0

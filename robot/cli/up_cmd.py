@@ -9,11 +9,15 @@ from pneuma.robot.cli.common import (
     CONSOLE_PORT,
     ENDPOINT_TEXT,
     add_calibration_option,
+    add_network_options,
     add_tls_options,
     load_calibrations,
+    network,
+    network_argv,
     start_sim_stack,
     stop_on_signals,
 )
+from pneuma.robot.errors import ParameterError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -29,6 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--instrument", choices=["wrist-forceps", "grasper"], default="wrist-forceps")
     add_calibration_option(p)
     add_tls_options(p)
+    add_network_options(p, "robot-<id> for the robot, console for the console; --role is not taken")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -38,8 +43,13 @@ def run(args: argparse.Namespace) -> int:
     load_calibrations(args.calibration)  # a bad file is refused before anything starts
     files = tls.from_args(args, args.host)  # a bad --cert/--key too
     robot_args = [a for path in args.calibration for a in ("--calibration", str(path.resolve()))]
+    if args.role:
+        raise ParameterError("pneuma up --role: its robot is robot-<id> and its console console")
+    network(args, f"robot-{args.id}")  # a missing certificate is refused before anything starts
+    network(args, "console")
+    nets = (network_argv(args), network_argv(args))
     stack = start_sim_stack(
-        args.port, args.host, args.id, args.zenoh_listen, args.instrument, robot_args, tls=files
+        args.port, args.host, args.id, args.zenoh_listen, args.instrument, robot_args, tls=files, network=nets
     )
     try:
         stack.print_urls()

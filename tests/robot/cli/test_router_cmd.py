@@ -71,9 +71,11 @@ class Proc:
                 self.proc.wait()
 
 
-@pytest.fixture
-def site(tmp_path: Path) -> Iterator[tuple[str, Path, dict[str, str]]]:
-    """Certificates, a router and the robot arm1 behind it: (router endpoint, certs dir, env)."""
+@pytest.fixture(scope="module")
+def site(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path, dict[str, str]]]:
+    """Certificates, a router and the robot arm1 behind it: (router endpoint, certs dir, env); one
+    for the module (each process takes seconds to start on a loaded host)."""
+    tmp_path = tmp_path_factory.mktemp("site")
     env = dict(os.environ, PNEUMA_HOME=str(tmp_path / "home"), PYTHONUNBUFFERED="1")
     certs = tmp_path / "certs"
     made = subprocess.run(
@@ -126,7 +128,7 @@ def test_the_client_commands_a_robot_through_the_router_and_sees_its_state(
     monkeypatch.setenv("PNEUMA_HOME", env["PNEUMA_HOME"])  # the robot's commander credential
     with connect(router=endpoint, certs=certs, name="lab", robot_id="arm1") as arm:
         first = arm.view().operating_state
-        assert first is not None and first.state.value == "DISABLED"
+        assert first is not None and first.commanders == []
         arm.take_control()
         arm.enable()
         seen = arm.view()
@@ -174,3 +176,20 @@ def test_a_command_without_a_certificate_named_is_refused_naming_the_file(tmp_pa
         timeout=60,
     )
     assert out.returncode == 1 and "no ca.pem, robot-arm1.pem, robot-arm1.key" in out.stderr, out.stderr
+
+
+def test_the_console_bridges_the_robot_through_the_router(
+    site: tuple[str, Path, dict[str, str]], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from pneuma.robot.cli.common import start_console
+
+    endpoint, certs, env = site
+    monkeypatch.setenv("PNEUMA_HOME", env["PNEUMA_HOME"])  # its tokens, the robot's credential
+    stack = start_console(
+        endpoint, _free_port(), "arm1", network=["--router", endpoint, "--certs", str(certs)]
+    )
+    try:  # ready means: the console lists arm1 online and serves its monitor page
+        server = next(c for c in stack.children if c.name == "server")
+        assert server.proc.poll() is None
+    finally:
+        stack.stop()
