@@ -193,3 +193,14 @@ def test_the_console_bridges_the_robot_through_the_router(
         assert server.proc.poll() is None
     finally:
         stack.stop()
+
+
+def test_up_with_several_robots_names_them_and_refuses_an_id(tmp_path: Path) -> None:
+    out = subprocess.run(
+        [*PNEUMA, "up", "--robots", "3", "--id", "left"],
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, PNEUMA_HOME=str(tmp_path / "home")),
+        timeout=60,
+    )
+    assert out.returncode == 1 and "names them arm1..arm3: drop --id" in out.stderr, out.stderr
