@@ -1,4 +1,5 @@
-"""The inverse kinematics the pivot servo runs at 200 Hz, compiled (numba, cached on disk).
+"""The inverse kinematics the pivot servo runs at 200 Hz, and the tool pose the snapshot reports
+at the publishing rate, compiled (numba, cached on disk).
 
 :func:`pneuma.robot.model.arm_ik.ik_core` (seed 002 eq. (3)-(10)) and the scalar functions it calls
 are compiled as they stand, their calls to one another bound to the compiled forms: the same
@@ -19,7 +20,7 @@ from numpy.typing import NDArray
 from pneuma.robot.model import arm_frames, arm_ik
 from pneuma.robot.model import pivot as pv
 from pneuma.robot.model.arm import IKResult
-from pneuma.robot.model.params import RobotParams
+from pneuma.robot.model.params import ArmParams, RobotParams
 
 F64 = NDArray[np.float64]
 
@@ -34,17 +35,30 @@ def _bound(fn: Callable[..., Any], **compiled: Any) -> Callable[..., Any]:
     return out
 
 
+_frames = _jit(arm_frames.frames_core)
+_tip_rotation = _jit(arm_frames.tip_rotation_core)
 ik = _jit(
     _bound(
         arm_ik.ik_core,
-        frames_core=_jit(arm_frames.frames_core),
+        frames_core=_frames,
         wrap_core=_jit(arm_ik.wrap_core),
         planar_closed_form_core=_jit(arm_ik.planar_closed_form_core),
         planar_residual_core=_jit(arm_ik.planar_residual_core),
         wrist_solutions_core=_jit(arm_ik.wrist_solutions_core),
-        orientation_error_core=_jit(arm_ik.orientation_error_core),
+        orientation_error_core=_jit(_bound(arm_ik.orientation_error_core, tip_rotation_core=_tip_rotation)),
     )
 )
+_tip_pose = _jit(_bound(arm_frames.tip_pose_core, frames_core=_frames, tip_rotation_core=_tip_rotation))
+
+
+def tip_pose(q_rad: F64, arm: ArmParams) -> tuple[F64, F64]:
+    """The tip's position and orientation in ``base`` for joints ``q_rad`` (eq. (1)-(2)): what
+    :func:`pneuma.robot.model.arm.forward` gives as ``p_base_tip``, ``R_base_tip``, compiled."""
+    g = arm.geometry
+    p, R = np.empty(3), np.empty((3, 3))
+    q = np.ascontiguousarray(q_rad, dtype=np.float64)
+    _tip_pose(q, g.L1_m, g.L2_m, g.l2_m, g.Lt_m, np.empty((arm_frames.FRAME_ROWS, 3)), p, R)
+    return p, R
 
 
 class PivotSolver:

@@ -1,5 +1,5 @@
 """The arm's forward kinematics (seed 002 eq. (1)-(2)) in scalars, for compiled callers: the plant's
-forces on the shaft and the inverse kinematics' candidate scoring."""
+forces on the shaft, the inverse kinematics' candidate scoring and the snapshot's tool pose."""
 
 from __future__ import annotations
 
@@ -69,3 +69,25 @@ def frames_core(
     for i in range(FRAME_ROWS):
         for k in range(3):
             out[i, k] = rows[i][k]
+
+
+def tip_rotation_core(frames: Vec, q5: float, out: Vec) -> None:
+    """R_t = R_w R5 of eq. (2) into ``out`` (3 x 3), from :func:`frames_core`'s output: R_w's x axis
+    is row 4 (J4 turns about it), its y axis row 5, its z axis their cross product; R5 = Ry(q5)."""
+    x, y = frames[4], frames[5]
+    z0, z1, z2 = x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]
+    c5, s5 = math.cos(q5), math.sin(q5)
+    for i, zi in ((0, z0), (1, z1), (2, z2)):
+        out[i, 0] = c5 * x[i] - s5 * zi
+        out[i, 1] = y[i]
+        out[i, 2] = s5 * x[i] + c5 * zi
+
+
+def tip_pose_core(
+    q: Vec, L1: float, L2: float, l2: float, Lt: float, frames: Vec, p_out: Vec, R_out: Vec
+) -> None:
+    """The tip's position (``p_out``) and orientation (``R_out``) of eq. (1)-(2) for joints ``q``."""
+    frames_core(q[0], q[1], q[2], q[3], q[4], q[5], L1, L2, l2, Lt, frames)
+    for k in range(3):
+        p_out[k] = frames[8, k]
+    tip_rotation_core(frames, q[5], R_out)

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from pneuma.robot.model.arm_frames import frames_core
+from pneuma.robot.model.arm_frames import frames_core, tip_rotation_core
 
 Vec = NDArray[np.float64]
 
@@ -92,17 +92,14 @@ def wrist_solutions_core(q0: float, q2: float, R: Vec, q3_seed: float, out: Vec)
 
 
 def orientation_error_core(frames: Vec, q5: float, R: Vec) -> float:
-    """Angle between the tip frame of ``frames`` (:func:`frames_core`: R_w's x and y axes, rows 4
-    and 5) turned by q5 and the rotation ``R``, rad: 2 asin(|R_t - R|_F / (2 sqrt 2)), accurate
-    at small angles."""
-    x, y = frames[4], frames[5]
-    z = (x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0])
-    c5, s5 = math.cos(q5), math.sin(q5)
+    """Angle between the tip frame of ``frames`` (:func:`frames_core`) turned by q5 and the rotation
+    ``R``, rad: 2 asin(|R_t - R|_F / (2 sqrt 2)), accurate at small angles."""
+    R_t = np.empty((3, 3))
+    tip_rotation_core(frames, q5, R_t)
     f2 = 0.0
-    for i in range(3):  # R_t = R_w Ry(q5): columns c5 x - s5 z, y, s5 x + c5 z
-        f2 += (c5 * x[i] - s5 * z[i] - R[i, 0]) ** 2
-        f2 += (y[i] - R[i, 1]) ** 2
-        f2 += (s5 * x[i] + c5 * z[i] - R[i, 2]) ** 2
+    for i in range(3):
+        for j in range(3):
+            f2 += (R_t[i, j] - R[i, j]) ** 2
     return 2.0 * math.asin(min(1.0, math.sqrt(f2) / (2.0 * math.sqrt(2.0))))
 
 

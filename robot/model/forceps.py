@@ -183,7 +183,7 @@ def tip_force(q: Vec, tau_q_ext_nm: Vec, p: ForcepsParams = NOMINAL.forceps) -> 
     singular: list[str] = []
     for k in range(3):
         a = J[k]
-        lever = float(np.linalg.norm(a))
+        lever = math.sqrt(float(a @ a))  # np.linalg.norm's own sum, without its Python wrapper
         if lever < p.singular_tolerance_m:
             valid[k] = False
             singular.append(

@@ -54,12 +54,14 @@ def pivot_from_tip(p_base_rcm: Vec, p_base_tip: Vec, R_base_tip: Mat3) -> PivotP
     psi = atan2(-R_t(1,2), R_t(2,2)) eq. (34), theta = asin R_t(3,2) eq. (35) (1-based indices);
     D is the tip's distance along the shaft from the RCM; roll from Ry(roll) = (Rz Rx)' R_t.
     """
-    R = np.asarray(R_base_tip, dtype=np.float64)
-    yaw = math.atan2(-R[0, 1], R[1, 1])
-    pitch = math.asin(max(-1.0, min(1.0, R[2, 1])))
-    M = rot_seq("ZX", [yaw, pitch]).T @ R
-    roll = math.atan2(M[0, 2], M[0, 0])
-    depth = float(np.dot(np.asarray(p_base_tip) - np.asarray(p_base_rcm), R[:, 1]))
+    R = np.asarray(R_base_tip, dtype=np.float64).tolist()
+    yaw = math.atan2(-R[0][1], R[1][1])
+    pitch = math.asin(max(-1.0, min(1.0, R[2][1])))
+    # the first row of (Rz Rx)' R: (Rz Rx) e_x = Rz e_x = (cos yaw, sin yaw, 0)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    roll = math.atan2(cy * R[0][2] + sy * R[1][2], cy * R[0][0] + sy * R[1][0])
+    d = (np.asarray(p_base_tip, dtype=np.float64) - np.asarray(p_base_rcm, dtype=np.float64)).tolist()
+    depth = d[0] * R[0][1] + d[1] * R[1][1] + d[2] * R[2][1]
     return PivotPose(yaw, pitch, depth, roll)
 
 

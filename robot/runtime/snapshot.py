@@ -8,8 +8,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 from pneuma.robot.control.actuation import arm_drive_effort
+from pneuma.robot.control.ik_kernel import tip_pose
 from pneuma.robot.io import N_VALVES
-from pneuma.robot.model import arm as am
 from pneuma.robot.model import pivot as pv
 from pneuma.robot.model.actuators import ACTUATOR_NAMES
 from pneuma.robot.protocol import Instrument, Mode, State
@@ -72,12 +72,12 @@ class Snapshot:
 def take_snapshot(sup: SupervisorBase, register_allowed: Result, busy: bool) -> Snapshot:
     """A snapshot of ``sup`` (called under its lock)."""
     f = sup.frame
-    pose = am.forward(sup.q, sup.p.arm)
+    p_tip, R_tip = tip_pose(sup.q, sup.p.arm)  # compiled: the snapshot is taken at 150 Hz
     pivot_m = pivot_s = None
     rcm_err = 0.0
     if sup.rcm is not None:
-        pivot_m = pv.pivot_from_tip(sup.rcm, pose.p_base_tip, pose.R_base_tip).as_array()
-        rcm_err = pv.rcm_error_m(sup.rcm, pose.p_base_tip, pose.R_base_tip)
+        pivot_m = pv.pivot_from_tip(sup.rcm, p_tip, R_tip).as_array()
+        rcm_err = pv.rcm_error_m(sup.rcm, p_tip, R_tip)
         if sup.mode == Mode.PIVOT and sup.pivot is not None:
             pivot_s = sup.pivot.cmd.copy()
     est = sup.forceps.estimate
@@ -100,8 +100,8 @@ def take_snapshot(sup: SupervisorBase, register_allowed: Result, busy: bool) -> 
         qd=sup.qd.copy(),
         effort=arm_drive_effort(pressures, sup.p),
         q_setpoint=sup.arm.q_cmd.copy(),
-        p_tip=pose.p_base_tip,
-        R_tip=pose.R_base_tip,
+        p_tip=p_tip,
+        R_tip=R_tip,
         pivot_measured=pivot_m,
         pivot_setpoint=pivot_s,
         rcm_error_m=rcm_err,
