@@ -217,9 +217,10 @@ class SupervisorBase:
             if self.frame is not None:
                 if self.state == State.ENABLED:
                     self._watch_streams(now_s)
-                if not self.closed.all():
+                n_closed = np.count_nonzero(self.closed)  # one call for both (ndarray.all/any cost more)
+                if n_closed < self.closed.size:
                     volts = self._control(self.frame, now_s)
-                    if self.closed.any():
+                    if n_closed:
                         volts[self.closed] = SAFE_VOLTS[self.closed]
             self.volts = volts
             frame = self.io.exchange(volts, self.vented)
