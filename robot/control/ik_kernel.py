@@ -95,7 +95,7 @@ _warm = False
 
 
 def warm_up() -> None:
-    """Load (or compile) the IK once per process, before a control loop runs (see
+    """Load (or compile) the IK and the tool pose once per process, before a control loop runs (see
     :func:`pneuma.robot.control.kernels.warm_up`)."""
     global _warm
     if _warm:
@@ -116,4 +116,5 @@ def warm_up() -> None:
         np.empty((10, 3)),
         np.empty(6),
     )
+    _tip_pose(v6, 0.3, 0.3, 0.03, 0.3, np.empty((10, 3)), np.empty(3), np.empty((3, 3)))
     _warm = True
