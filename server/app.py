@@ -40,6 +40,7 @@ from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as 
 from pneuma.server.access.tokens import Identity, Role
 from pneuma.server.console import Console, ConsoleError, ForbiddenError, NotFoundError
 from pneuma.server.guard import CONSOLE_COOKIE, PAGE_COOKIE, WebGuard, bearer, page_token, viser_csp
+from pneuma.server.stats import console_stats
 from pneuma.server.viewer import PageIdentity, Viewer
 
 WEB_DIR = Path(__file__).resolve().parent.parent / "web"
@@ -227,21 +228,12 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
     def stop_recording(robot_id: str, ident: Who) -> P.RecordingStatus:
         return console.stop_recording(ident, robot_id, "api")
 
-    @app.get("/api/stats", responses=errors(401))
-    def stats(_: Who) -> dict[str, Any]:
-        """How the console keeps up: scene frames, pages, the pivot stream, the robot's loop timing."""
-        out: dict[str, Any] = {}
-        for rid, link in console.bridge.links.items():
-            viewer = viewers.get(rid)
-            timing = link.latest(P.TIMING, P.Timing)
-            out[rid] = {
-                "scene_frames": None if viewer is None else viewer.scene.frames_sent,
-                "plot_frames": None if viewer is None else viewer.scene.plot_frames_sent,
-                "pages": None if viewer is None else len(viewer.pages),
-                "stream_max_gap_s": link.stream_max_gap_s,
-                "robot_timing": None if timing is None else timing.model_dump(),
-            }
-        return out
+    @app.get("/api/stats", response_model=P.ConsoleStats, responses=errors(401))
+    def stats(_: Who) -> P.ConsoleStats:
+        """How the console keeps up with each robot (scene frames, pages, the pivot stream, the
+        robot's loop timing), the messages it dropped per robot and reason, and the liveliness
+        announcements it refused."""
+        return console_stats(console.bridge, viewers)
 
     @app.get("/api/audit", responses=errors(401, 422))
     def audit(_: Who, n: int = 50) -> list[dict[str, Any]]:

@@ -92,10 +92,10 @@ class Up:
 
 def _scene_hz(up: Up, seconds: float) -> tuple[float, float]:
     """Scene frames per second, and the robot's p99 loop lateness (ms) over the window."""
-    a = up.call("GET", "/api/stats")["arm1"]
+    a = up.call("GET", "/api/stats")["robots"]["arm1"]
     t0 = time.monotonic()
     time.sleep(seconds)
-    b = up.call("GET", "/api/stats")["arm1"]
+    b = up.call("GET", "/api/stats")["robots"]["arm1"]
     hz = (b["scene_frames"] - a["scene_frames"]) / (time.monotonic() - t0)
     timing = b.get("robot_timing") or {}
     return hz, 1e3 * float(timing.get("lateness_p99_s", float("nan")))

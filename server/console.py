@@ -22,7 +22,7 @@ from pneuma.robot.model.params import NOMINAL, PivotParams
 from pneuma.robot.node.auth import CredentialRing
 from pneuma.server.access.audit import AuditLog
 from pneuma.server.access.lease import LeaseTable, Via
-from pneuma.server.access.limits import RECORDING
+from pneuma.server.access.limits import RECORDING, ZENOH, ZenohLimits
 from pneuma.server.access.tokens import Identity, TokenStore
 from pneuma.server.bridge import Bridge, RobotLink
 from pneuma.server.recordings import RecordingRefusedError, Recordings
@@ -88,9 +88,11 @@ class Console:
         clock: Callable[[], float] = time.monotonic,
         recordings_dir: Path = Path("."),
         credentials: CredentialRing | None = None,
+        zenoh_limits: ZenohLimits = ZENOH,
     ) -> None:
-        """``credentials``: the robots' commander credentials (default: under ``PNEUMA_HOME``)."""
-        self.bridge = Bridge(session, credentials)
+        """``credentials``: the robots' commander credentials (default: under ``PNEUMA_HOME``);
+        ``zenoh_limits``: how many robots a peer may announce, how long one has to answer ``info``."""
+        self.bridge = Bridge(session, credentials, zenoh_limits)
         self.tokens = tokens
         self.audit = audit
         self.leases = LeaseTable(clock)

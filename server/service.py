@@ -17,7 +17,7 @@ from pneuma.robot.node.auth import CredentialRing
 from pneuma.robot.node.certs import RoleFiles
 from pneuma.robot.node.config import DEFAULT_ENDPOINT, client_config
 from pneuma.server.access.audit import AuditLog
-from pneuma.server.access.limits import WEB
+from pneuma.server.access.limits import WEB, ZENOH, ZenohLimits
 from pneuma.server.access.tokens import TokenStore
 from pneuma.server.app import create_app
 from pneuma.server.bridge import RobotLink
@@ -77,10 +77,7 @@ class Service:
 
     def on_robot(self, link: RobotLink) -> None:
         if link.info is None:
-            print(
-                f"pneuma server: robot {link.id} did not answer its info query; no scene for it", flush=True
-            )
-            return
+            return  # the bridge lists a robot only with its info
         viewer = Viewer(self.console, link)
         self.viewers[link.id] = viewer
         link.listeners.append(lambda msg: self._robot_event(link.id, msg))
@@ -88,6 +85,15 @@ class Service:
             f"pneuma server: robot {link.id} ({link.info.io}, {link.info.instrument.value}) bridged",
             flush=True,
         )
+
+    def on_gone(self, link: RobotLink) -> None:
+        """The robot's token went: its viewer (viser server, scene and panel threads) goes too."""
+        viewer = self.viewers.pop(link.id, None)
+        for key in [k for k in self._last_note if k[0] == link.id]:
+            del self._last_note[key]
+        if viewer is not None:
+            viewer.close()
+        print(f"pneuma server: robot {link.id} gone", flush=True)
 
     def _robot_event(self, robot_id: str, msg: P.Event | P.CommandLog) -> None:
         if not isinstance(msg, P.Event) or msg.kind not in NOTIFY_KINDS:
@@ -112,9 +118,9 @@ class Service:
             viewer.notify_all("Control taken over", f"{new} took control of {robot_id} from {old}", "orange")
 
     def close(self) -> None:
-        for v in self.viewers.values():
+        while self.viewers:  # popped one by one: a robot gone meanwhile pops its own
             with contextlib.suppress(Exception):
-                v.close()
+                self.viewers.popitem()[1].close()
         self.console.close()
         with contextlib.suppress(zenoh.ZError):
             self.session.close()
@@ -127,6 +133,7 @@ def build(
     robot_credentials: list[Path] | None = None,
     router: str | None = None,
     tls: RoleFiles | None = None,
+    zenoh_limits: ZenohLimits = ZENOH,
 ) -> Service:
     """``robot_credentials``: commander credential files (each names its robot); a robot without
     one is commanded with ``PNEUMA_HOME/robots/<id>/commander.key`` (its own, if it runs here).
@@ -143,10 +150,12 @@ def build(
         AuditLog(audit_path(home)),
         recordings_dir=recordings_dir(home),
         credentials=credentials,
+        zenoh_limits=zenoh_limits,
     )
     service = Service(session, console)
     console.lease_listeners.append(service.on_lease)
     console.bridge.on_robot.append(service.on_robot)
+    console.bridge.on_gone.append(service.on_gone)
     console.start()
     return service
 

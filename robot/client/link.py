@@ -1,7 +1,11 @@
 """A robot on Zenoh, seen from a commander: its latest messages, its info, its commands, a pivot stream.
 
-Everything the robot publishes is kept as raw payloads and parsed only when read, so a fast robot
-costs little. A pivot target set with :attr:`RobotLink.target` is sent on ``pivot/servo_jp`` by
+Only what the wire schema's key table names is kept (``robot/protocol/topics.py``): each message
+bounded in bytes and nesting depth and validated on arrival, the newest one per key; anything else
+under the robot's keys (a key the table does not name, an oversized, too deep or malformed message)
+is dropped and counted per reason (:meth:`RobotLink.dropped`), so a peer cannot grow what is kept.
+
+A pivot target set with :attr:`RobotLink.target` is sent on ``pivot/servo_jp`` by
 :meth:`RobotLink.stream_once`, which the owner calls at ``STREAM_HZ`` while the robot is in pivot mode
 (the robot's servo watchdog needs a live stream). The commander liveliness token tells the robot
 someone is there; it holds when the token goes.
@@ -67,8 +71,11 @@ class RobotLink:
         self._signer: Signer | None = None
         self.online = True
         self.info: P.RobotInfo | None = None
-        self._raw: dict[str, tuple[float, bytes]] = {}
-        self._parsed: dict[str, tuple[float, Any]] = {}
+        self._latest: dict[str, tuple[float, P.Message]] = {}
+        """Key suffix -> (arrival time, its newest valid message): at most one per published key."""
+        self._drops = dict.fromkeys(P.DROP_REASONS, 0)
+        self.last_drop = ""
+        """Why the last message was dropped (its key and the reason), for the console's stats."""
         self._lock = threading.Lock()
         self.events: deque[P.Event | P.CommandLog] = deque(maxlen=200)
         self.listeners: list[Callable[[P.Event | P.CommandLog], None]] = []
@@ -93,42 +100,39 @@ class RobotLink:
     # ------------------------------------------------------------------------------ inbound
     def _on_sample(self, sample: zenoh.Sample) -> None:
         suffix = str(sample.key_expr)[self._prefix_len :]
-        if suffix == P.PIVOT_SERVO_JP:
+        if suffix in P.TO_ROBOT:
+            return  # a commander's stream to the robot (this console's own, or another's)
+        try:
+            msg = P.decode_published(suffix, sample.payload.to_bytes())
+        except P.DroppedError as exc:
+            self._dropped(exc)
             return
-        payload = sample.payload.to_bytes()
-        if suffix in (P.EVENTS, P.COMMAND_LOG):
-            model = P.Event if suffix == P.EVENTS else P.CommandLog
-            try:
-                msg = P.decode(model, payload)
-            except P.ProtocolError:
-                return
+        if isinstance(msg, P.Event | P.CommandLog):
             self.events.append(msg)
             for cb in list(self.listeners):
                 with contextlib.suppress(Exception):
                     cb(msg)
             return
-        self._raw[suffix] = (time.monotonic(), payload)
+        self._latest[suffix] = (time.monotonic(), msg)
+
+    def _dropped(self, exc: P.DroppedError) -> None:
+        with self._lock:
+            self._drops[exc.reason] += 1
+            self.last_drop = f"{exc.reason}: {exc}"[:300]
+
+    def dropped(self) -> dict[str, int]:
+        """How many messages were dropped, per reason (``P.DROP_REASONS``)."""
+        with self._lock:
+            return dict(self._drops)
 
     def latest(self, suffix: str, model: type[M]) -> M | None:
-        """The newest message on ``suffix``, parsed once per arrival; None if none (or malformed)."""
-        raw = self._raw.get(suffix)
-        if raw is None:
-            return None
-        t, payload = raw
-        with self._lock:
-            cached = self._parsed.get(suffix)
-            if cached is not None and cached[0] == t:
-                return cached[1]
-            try:
-                msg = P.decode(model, payload)
-            except P.ProtocolError:
-                msg = None
-            self._parsed[suffix] = (t, msg)
-            return msg
+        """The newest valid message on ``suffix`` if it is a ``model``; None if none has come."""
+        kept = self._latest.get(suffix)
+        return kept[1] if kept is not None and isinstance(kept[1], model) else None
 
     def age_s(self, suffix: str = P.OPERATING_STATE) -> float | None:
-        raw = self._raw.get(suffix)
-        return None if raw is None else time.monotonic() - raw[0]
+        kept = self._latest.get(suffix)
+        return None if kept is None else time.monotonic() - kept[0]
 
     def state(self) -> P.OperatingState | None:
         """The robot's newest operating state, by the robot's clock: published, or in the reply
@@ -183,12 +187,21 @@ class RobotLink:
 
     # ----------------------------------------------------------------------------- outbound
     def fetch_info(self, timeout_s: float = 2.0) -> P.RobotInfo | None:
+        """Ask the robot for its info; a reply that is not a valid :class:`RobotInfo` for this id
+        (bounded by ``P.MAX_INFO_BYTES``) is dropped and counted."""
         for reply in self.session.get(P.key(self.id, P.INFO), timeout=timeout_s):
-            if reply.ok is not None:
-                try:
-                    self.info = P.decode(P.RobotInfo, reply.ok.payload.to_bytes())
-                except P.ProtocolError:
-                    continue
+            if reply.ok is None:
+                continue
+            try:
+                info = P.decode_published(P.INFO, reply.ok.payload.to_bytes(), P.MAX_INFO_BYTES)
+            except P.DroppedError as exc:
+                self._dropped(exc)
+                continue
+            assert isinstance(info, P.RobotInfo)
+            if info.robot_id != self.id:
+                self._dropped(P.DroppedError("invalid", f"info: robot_id {info.robot_id!r}, not {self.id!r}"))
+                continue
+            self.info = info
         return self.info
 
     def signer(self) -> tuple[Signer | None, str]:

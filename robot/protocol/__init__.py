@@ -10,7 +10,9 @@ to it carries ``seq``. Names follow CRTK where CRTK has one (``measured_js``, ``
 Inbound messages are validated strictly: unknown fields, wrong types, NaN or infinite numbers and
 out-of-range values are refused with a message that says what was wrong and what is valid. Before
 that, a payload longer than ``MAX_INBOUND_BYTES`` or nested deeper than ``MAX_JSON_DEPTH`` is dropped
-unread (:mod:`.decoding`).
+unread (:mod:`.decoding`). A commander keeps only the keys of the table below that the robot
+publishes, each message bounded (``MAX_PUBLISHED_BYTES``, ``MAX_JSON_DEPTH``) and validated first;
+anything else is dropped with its reason (:mod:`.topics`).
 
 Keys (``<id>`` is the robot's id, e.g. ``arm1``):
 
@@ -65,18 +67,22 @@ from pneuma.robot.protocol.auth import (
 from pneuma.robot.protocol.console_api import (
     ApiError,
     CommandResult,
+    ConsoleStats,
     LeaseInfo,
     LeaseRequest,
     PivotNudge,
     PivotSetpoint,
     RecordingStatus,
     RobotStateView,
+    RobotStats,
     RobotSummary,
+    ZenohStats,
 )
 from pneuma.robot.protocol.decoding import (
     MAX_INBOUND_BYTES,
     MAX_JSON_DEPTH,
     ProtocolError,
+    bound_problem,
     decode,
     decode_inbound,
     describe_validation,
@@ -153,6 +159,16 @@ from pneuma.robot.protocol.replay import (
     ReplayControl,
     ReplayStatus,
 )
+from pneuma.robot.protocol.topics import (
+    DROP_REASONS,
+    MAX_INFO_BYTES,
+    MAX_PUBLISHED_BYTES,
+    PUBLISHED,
+    TO_ROBOT,
+    TOPIC_MODELS,
+    DroppedError,
+    decode_published,
+)
 
 __all__ = [
     "ALIVE",
@@ -164,6 +180,7 @@ __all__ = [
     "COMMANDERS",
     "COMMANDS",
     "COMMAND_LOG",
+    "DROP_REASONS",
     "EVENTS",
     "FORCEPS_MEASURED_CF",
     "FORCEPS_MEASURED_JS",
@@ -172,7 +189,9 @@ __all__ = [
     "MAX_ATTACHMENT_BYTES",
     "MAX_COUNTER",
     "MAX_INBOUND_BYTES",
+    "MAX_INFO_BYTES",
     "MAX_JSON_DEPTH",
+    "MAX_PUBLISHED_BYTES",
     "MAX_SEQ",
     "OPERATING_STATE",
     "PIVOT_MEASURED_JS",
@@ -180,6 +199,7 @@ __all__ = [
     "PIVOT_SETPOINT_JS",
     "PREFIX",
     "PRESSURES",
+    "PUBLISHED",
     "RCM_MEASURED_CP",
     "REPLAY_CONTROL",
     "REPLAY_STATUS",
@@ -189,12 +209,16 @@ __all__ = [
     "SIM_TRUTH",
     "TIMING",
     "TOOL_MEASURED_CP",
+    "TOPIC_MODELS",
+    "TO_ROBOT",
     "ApiError",
     "AuthFailure",
     "Authenticator",
     "CartesianPose",
     "CommandLog",
     "CommandResult",
+    "ConsoleStats",
+    "DroppedError",
     "Empty",
     "Event",
     "Finite",
@@ -228,16 +252,20 @@ __all__ = [
     "Reply",
     "RobotInfo",
     "RobotStateView",
+    "RobotStats",
     "RobotSummary",
     "ServoPivot",
     "SimTruth",
     "State",
     "Timing",
     "VentCmd",
+    "ZenohStats",
+    "bound_problem",
     "check_robot_id",
     "compute_mac",
     "decode",
     "decode_inbound",
+    "decode_published",
     "describe_validation",
     "encoding_name",
     "finite",

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pneuma.robot.protocol.messages import Finite, Instrument, Message, Mode, OperatingState, State
+from pneuma.robot.protocol.messages import (
+    Finite,
+    Instrument,
+    Message,
+    Mode,
+    OperatingState,
+    State,
+    Timing,
+)
 from pydantic import Field
 
 
@@ -112,6 +120,41 @@ class RecordingStatus(Message):
     messages: int | None = None
     seconds: Finite | None = None
     bytes: int | None = None
+
+
+class RobotStats(Message):
+    """One robot in ``GET /api/stats``: how the console keeps up with it, and what it dropped."""
+
+    scene_frames: int | None = Field(description="Scene updates sent (null: no viewer).")
+    plot_frames: int | None = Field(description="Plot updates sent (null: no viewer).")
+    pages: int | None = Field(description="Pages open on its viewer (null: no viewer).")
+    stream_max_gap_s: Finite = Field(description="Largest gap between consecutive pivot messages, s.")
+    robot_timing: Timing | None = Field(description="The robot's newest loop timing.")
+    dropped: dict[str, int] = Field(
+        description="Messages under pneuma/<id>/ dropped, per reason: unknown_key (not in the wire "
+        "schema's key table), too_large, too_deep (bytes or JSON nesting over the bound, unread), "
+        "invalid (not its key's message)."
+    )
+    last_drop: str = Field(description="The reason and key of the last message dropped ('' if none).")
+
+
+class ZenohStats(Message):
+    """What the console refused from Zenoh before any robot was listed."""
+
+    robots_listed: int = Field(description="Robots with a liveliness token and a valid info.")
+    robots_pending: int = Field(description="Announced by a liveliness token, without a valid info yet.")
+    max_robots: int = Field(description="The most robot ids the console follows at once.")
+    refused: dict[str, int] = Field(
+        description="Liveliness announcements refused, per reason: too_many_robots (over max_robots), "
+        "bad_id (not a robot id), no_info (no valid info reply, not listed)."
+    )
+
+
+class ConsoleStats(Message):
+    """``GET /api/stats``."""
+
+    robots: dict[str, RobotStats]
+    zenoh: ZenohStats
 
 
 class ApiError(Message):

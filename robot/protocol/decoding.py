@@ -11,6 +11,7 @@ import math
 import re
 from typing import Any
 
+import numpy as np
 from pneuma.robot.protocol.messages import Message
 from pydantic import ValidationError
 
@@ -67,16 +68,22 @@ def decode(model: type[Message], payload: bytes | str | None) -> Any:
 
 def inbound_problem(payload: bytes) -> str | None:
     """Why the robot must not parse ``payload`` (too long, or nested too deep), or None."""
-    if len(payload) > MAX_INBOUND_BYTES:
-        return f"{len(payload)} bytes, more than the {MAX_INBOUND_BYTES} the robot reads"
-    if payload.count(b"[") + payload.count(b"{") <= MAX_JSON_DEPTH:
+    problem = bound_problem(payload, MAX_INBOUND_BYTES, MAX_JSON_DEPTH, "the robot")
+    return None if problem is None else problem[1]
+
+
+def bound_problem(payload: bytes, max_bytes: int, max_depth: int, reader: str) -> tuple[str, str] | None:
+    """(``too_large`` or ``too_deep``, why) when ``payload`` is longer than ``max_bytes`` or nested
+    deeper than ``max_depth``; None when ``reader`` may parse it."""
+    if len(payload) > max_bytes:
+        return "too_large", f"{len(payload)} bytes, more than the {max_bytes} {reader} reads"
+    if payload.count(b"[") + payload.count(b"{") <= max_depth:
         return None  # cannot nest deeper than it has brackets: the common case, at C speed
-    depth = deepest = 0
-    for c in _NOT_BRACKET.sub(b"", _STRING.sub(b"", payload)):
-        depth += 1 if c in b"[{" else -1
-        deepest = max(deepest, depth)
-    if deepest > MAX_JSON_DEPTH:
-        return f"JSON nested {deepest} deep, more than the {MAX_JSON_DEPTH} the robot reads"
+    brackets = np.frombuffer(_NOT_BRACKET.sub(b"", _STRING.sub(b"", payload)), dtype=np.uint8)
+    opens = (brackets == ord("[")) | (brackets == ord("{"))
+    deepest = int(np.cumsum(np.where(opens, 1, -1)).max()) if brackets.size else 0
+    if deepest > max_depth:
+        return "too_deep", f"JSON nested {deepest} deep, more than the {max_depth} {reader} reads"
     return None
 
 

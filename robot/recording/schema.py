@@ -17,32 +17,13 @@ from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as 
 SCHEMA_ENCODING = "jsonschema"
 MESSAGE_ENCODING = "json"
 
-TOPIC_MODELS: dict[str, type[P.Message]] = {
-    P.OPERATING_STATE: P.OperatingState,
-    P.ARM_MEASURED_JS: P.JointState,
-    P.ARM_SETPOINT_JS: P.JointState,
-    P.TOOL_MEASURED_CP: P.CartesianPose,
-    P.RCM_MEASURED_CP: P.RcmState,
-    P.PIVOT_MEASURED_JS: P.PivotState,
-    P.PIVOT_SETPOINT_JS: P.PivotState,
-    P.FORCEPS_MEASURED_JS: P.JointState,
-    P.FORCEPS_MEASURED_CF: P.ForcepsWrench,
-    P.GRASP_MEASURED_CF: P.GraspTorque,
-    P.PRESSURES: P.Pressures,
-    P.SIM_TRUTH: P.SimTruth,
-    P.TIMING: P.Timing,
-    P.EVENTS: P.Event,
-    P.COMMAND_LOG: P.CommandLog,
-    P.INFO: P.RobotInfo,
-    P.PIVOT_SERVO_JP: P.ServoPivot,
-    P.REPLAY_STATUS: P.ReplayStatus,
-}
-"""Key suffix (after ``pneuma/<id>/``) -> the message it carries."""
+TOPIC_MODELS = P.TOPIC_MODELS
+"""Key suffix (after ``pneuma/<id>/``) -> the message it carries (the wire schema's table)."""
 
 ONE_SHOT = frozenset({P.EVENTS, P.COMMAND_LOG, P.INFO})
 """Keys whose messages happen once (not a state that is sent again and again)."""
 
-INBOUND = frozenset({P.PIVOT_SERVO_JP})
+INBOUND = P.TO_ROBOT
 """Keys the robot subscribes to: recorded, never replayed (a replay must not drive a robot)."""
 
 

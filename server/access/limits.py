@@ -1,5 +1,6 @@
 """The console's caps, in one place, each with the reason for its value: request bodies and WebSocket
-messages from clients, and the recordings an operator may start."""
+messages from clients, the recordings an operator may start, and the robots a Zenoh peer may
+announce."""
 
 from __future__ import annotations
 
@@ -36,5 +37,21 @@ class RecordingLimits:
     robot's data rate it overshoots the size cap by under 1 MB."""
 
 
+@dataclass(frozen=True)
+class ZenohLimits:
+    max_robots: int = 64
+    """The most robot ids the console follows at once (liveliness tokens, listed or awaiting their
+    info); a token past it is refused and counted. A bench has one or a few robots; each listed one
+    costs a viser server, its threads and a few MB: 64 is a room full of robots, and a peer announcing
+    thousands of ids costs the console nothing past it."""
+    info_attempts: int = 10
+    """How many times the console asks a newly announced robot for its info (every
+    ``info_retry_s``) before it gives up on it and refuses it (``no_info``): a robot declares its
+    info queryable with its liveliness token and answers within a retry; a loaded host within a few
+    seconds. The robot is listed again when its token is declared again."""
+    info_retry_s: float = 0.5
+
+
 WEB = WebLimits()
+ZENOH = ZenohLimits()
 RECORDING = RecordingLimits()

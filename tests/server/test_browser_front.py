@@ -91,7 +91,7 @@ def test_a_page_of_another_port_cannot_drive_the_operator_view(
 ) -> None:
     s = clean
     victim = open_view(context, s, "operator", "alice")  # her cookie is in the browser now
-    pages_before = s.call("GET", "/api/stats", who="carol").body[ROBOT]["pages"]
+    pages_before = s.call("GET", "/api/stats", who="carol").body["robots"][ROBOT]["pages"]
     n_audit = len(audit(s))
     evil = context.new_page()
     evil.goto(attacker)
@@ -101,7 +101,7 @@ def test_a_page_of_another_port_cannot_drive_the_operator_view(
     st = s.state()
     assert st["operating_state"]["state"] == "DISABLED" and st["lease"]["holder"] is None
     assert len(audit(s)) == n_audit, f"something reached the console: {audit(s)[n_audit:]}"
-    assert s.call("GET", "/api/stats", who="carol").body[ROBOT]["pages"] == pages_before
+    assert s.call("GET", "/api/stats", who="carol").body["robots"][ROBOT]["pages"] == pages_before
     expect(status(victim)).to_contain_text("link live")  # the victim's own page is unharmed
 
 
