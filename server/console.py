@@ -144,6 +144,7 @@ class Console:
                     lease=self.lease_info(robot_id),
                     operator_url=f"{self.public_url}/robots/{robot_id}/operator",
                     monitor_url=f"{self.public_url}/robots/{robot_id}/monitor",
+                    age_s=link.age_s(),
                 )
             )
         return out

@@ -68,6 +68,8 @@ class RobotSummary(Message):
     lease: LeaseInfo
     operator_url: str
     monitor_url: str
+    age_s: Finite | None = None
+    """Seconds since the robot's operating state was last heard (null: never): its freshness."""
 
 
 class RobotStateView(Message):

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from conftest import ROBOT, Response, Stack
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
+from pneuma.robot.client.link import OFFLINE_AFTER_S
 from pneuma.server.access.tokens import TokenStore
 from pneuma.server.home import tokens_path
 from websockets.exceptions import ConnectionClosed, InvalidStatus
@@ -126,6 +127,7 @@ def test_robots_lists_each_robot_with_its_id_state_lease_and_links(clean: Stack)
     assert len(mine) == 1
     summary = P.RobotSummary.model_validate_json(json.dumps(mine[0]))
     assert summary.online and summary.io == "sim" and summary.state == P.State.DISABLED
+    assert summary.age_s is not None and 0.0 <= summary.age_s < OFFLINE_AFTER_S  # its freshness
     assert summary.lease.holder is None
     assert summary.operator_url == f"{clean.base}/robots/{ROBOT}/operator"
     assert summary.monitor_url == f"{clean.base}/robots/{ROBOT}/monitor"

@@ -139,6 +139,7 @@ def test_the_landing_and_the_docs_run_under_their_policy(context: BrowserContext
     link = page.get_by_role("link", name="monitor")
     expect(link).to_have_attribute("href", f"/robots/{ROBOT}/monitor")  # no token in the links
     assert page.get_by_role("link", name="operator").count() == 0, "carol monitors"
+    expect(page.locator("#robots td.live").first).to_contain_text(re.compile(r"live \(\d+\.\d s ago\)"))
     assert violations(page) == []
     link.click()
     expect(status(page)).to_contain_text(re.compile(r"state\s+\S+"))  # the landing's cookie opens it

@@ -52,7 +52,8 @@
     for (const r of robots) {
       const row = document.createElement("tr");
       cell(row, r.id);
-      cell(row, r.online ? "live" : "stale", r.online ? "live" : "stale");
+      const age = r.age_s === null || r.age_s === undefined ? "never heard" : r.age_s.toFixed(1) + " s ago";
+      cell(row, (r.online ? "live" : "stale") + " (" + age + ")", r.online ? "live" : "stale");
       cell(row, r.io || "-");
       cell(row, r.instrument || "-");
       cell(row, r.state || "-");
