@@ -6,7 +6,8 @@ every peer join it as Zenoh clients with their role's certificate. What is shown
 console through the router (commands work, state arrives); a peer without a certificate of the CA
 cannot connect; a monitor's certificate cannot command, even with the robot's commander credential
 (the router drops the query and the setpoints, the robot never sees them) but can subscribe and read
-``info``; one robot's certificate cannot publish, answer commands or announce itself as another robot.
+``info``; one robot's certificate cannot publish, answer commands or announce itself as another robot;
+a console's certificate announces its commander but cannot publish, answer or announce as a robot.
 """
 
 from __future__ import annotations
@@ -228,4 +229,27 @@ def test_one_robots_certificate_cannot_publish_or_answer_as_another(site: Site) 
     replies = site.command(console, "enable")
     assert len(replies) == 1 and replies[0]["ok"] and answered == [], (replies, answered)
     fake_cmd.undeclare()
+    fake_alive.undeclare()
+
+
+def test_a_console_certificate_commands_but_cannot_publish_as_a_robot(site: Site) -> None:
+    watcher = site.join("monitor")
+    heard = Heard()
+    watcher.declare_subscriber(f"{P.PREFIX}/**", heard)
+    console = site.join("console")
+    console.put(P.key(ROBOT, P.EVENTS), b'{"spoofed": true}')
+    fake_alive = console.liveliness().declare_token(P.key("arm9", P.ALIVE))
+    fake_info = console.declare_queryable(P.key("arm9", P.INFO), lambda q: q.reply(q.key_expr, b"{}"))
+    token = console.liveliness().declare_token(P.key(ROBOT, P.COMMANDERS, "lab"))
+    time.sleep(DENIED_S)
+    assert b'{"spoofed": true}' not in [p for k, p in heard.msgs if k == P.key(ROBOT, P.EVENTS)]
+    alive = {str(r.ok.key_expr) for r in watcher.liveliness().get(P.ALIVE_WILDCARD, timeout=DENIED_S) if r.ok}
+    assert alive == {P.key(ROBOT, P.ALIVE)}, alive
+    assert list(watcher.get(P.key("arm9", P.INFO), timeout=DENIED_S)) == []
+    deadline = time.monotonic() + WAIT_S  # its commander token does reach the robot
+    while "lab" not in site.core.commanders:
+        assert time.monotonic() < deadline, "the console's commander token never reached the robot"
+        time.sleep(0.05)
+    token.undeclare()
+    fake_info.undeclare()
     fake_alive.undeclare()
