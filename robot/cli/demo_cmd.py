@@ -10,9 +10,9 @@ from pneuma.robot.cli.common import (
     CONSOLE_PORT,
     CONSOLE_SERVO_TIMEOUT_MS,
     open_connected,
-    start_sim_stack,
     stop_on_signals,
 )
+from pneuma.robot.cli.stack import start_sim_stack
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -17,9 +17,9 @@ from pneuma.robot.cli.common import (
     network,
     network_argv,
     open_listening,
-    start_console,
     stop_on_signals,
 )
+from pneuma.robot.cli.stack import start_console
 from pneuma.robot.errors import ParameterError
 
 

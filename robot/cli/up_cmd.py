@@ -19,9 +19,9 @@ from pneuma.robot.cli.common import (
     load_calibrations,
     network,
     network_argv,
-    start_sim_stack,
     stop_on_signals,
 )
+from pneuma.robot.cli.stack import start_sim_stack
 from pneuma.robot.errors import ParameterError
 
 
@@ -102,13 +102,8 @@ MAX_ROBOTS = 8
 
 def _start_fleet(args: argparse.Namespace, ids: list[str], files: Any, robot_args: list[str]) -> Any:
     """A router (unless ``--router``), the robots ``ids`` through it, and the console on it, ready."""
-    from pneuma.robot.cli.common import (
-        CONSOLE_SERVO_TIMEOUT_MS,
-        PNEUMA,
-        READY_TIMEOUT_S,
-        Child,
-        start_console,
-    )
+    from pneuma.robot.cli.common import CONSOLE_SERVO_TIMEOUT_MS, READY_TIMEOUT_S
+    from pneuma.robot.cli.stack import PNEUMA, Child, start_console
     from pneuma.server.service import check_port_free
 
     check_port_free(args.host, args.port)  # named before anything starts

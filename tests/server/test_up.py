@@ -271,7 +271,10 @@ def test_up_hands_a_calibration_to_its_robot(tmp_path: Path) -> None:
     port = free_port()
     u = start_up(tmp_path, port, free_port(), "--calibration", str(cal))
     try:
-        u.wait_urls(time.monotonic() + READY_LIMIT_S)
+        # past up's own limit, to see its reason if it gives up: this test is about the calibration
+        # (the start-up time is test_up_prints_both_urls_in_time's), and it starts a third stack
+        # beside the suite's and this module's, on two cores
+        u.wait_urls(time.monotonic() + READY_LIMIT_S + 15.0)
         op = token_of(u.urls["operator"])
         status, body = get(f"http://127.0.0.1:{port}/api/robots/arm1/info", token=op)
         assert status == 200, body[:300]

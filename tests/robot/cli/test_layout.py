@@ -22,6 +22,10 @@ def test_every_subcommand_lives_in_the_cli_package() -> None:
         assert (CLI_DIR / f"{module.rsplit('.', 1)[1]}.py").is_file(), (name, module)
 
 
+SHARED = ("pneuma.robot.cli.common", "pneuma.robot.cli.stack")
+"""The subcommands' shared helpers: the options and checks, and the child processes they start."""
+
+
 def test_no_subcommand_imports_another_subcommands_module() -> None:
     for path in sorted(CLI_DIR.glob("*_cmd.py")):
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
@@ -33,7 +37,7 @@ def test_no_subcommand_imports_another_subcommands_module() -> None:
                 else []
             )
             for name in names:
-                assert not name.startswith("pneuma.robot.cli.") or name == "pneuma.robot.cli.common", (
+                assert not name.startswith("pneuma.robot.cli.") or name in SHARED, (
                     f"{path.name} imports {name}: shared helpers belong in pneuma.robot.cli.common"
                 )
 

@@ -181,7 +181,7 @@ def test_a_command_without_a_certificate_named_is_refused_naming_the_file(tmp_pa
 def test_the_console_bridges_the_robot_through_the_router(
     site: tuple[str, Path, dict[str, str]], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from pneuma.robot.cli.common import start_console
+    from pneuma.robot.cli.stack import start_console
 
     endpoint, certs, env = site
     monkeypatch.setenv("PNEUMA_HOME", env["PNEUMA_HOME"])  # its tokens, the robot's credential
