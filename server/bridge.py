@@ -190,11 +190,15 @@ class Bridge:
         period = 1.0 / STREAM_HZ
         next_due = time.monotonic()
         while not self._stop.is_set():
-            for link in list(self.links.values()):
-                with contextlib.suppress(zenoh.ZError):
-                    link.stream_once()
+            self._stream_all()
             next_due = max(next_due + period, time.monotonic() - period)
             self._stop.wait(max(0.0, next_due - time.monotonic()))
+
+    def _stream_all(self) -> None:
+        """One pass of the stream (its own frame: no link is held past it, a gone robot's included)."""
+        for link in list(self.links.values()):
+            with contextlib.suppress(zenoh.ZError):
+                link.stream_once()
 
     def close(self) -> None:
         self._stop.set()

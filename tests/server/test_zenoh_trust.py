@@ -7,6 +7,7 @@ on one real Zenoh session, connected over loopback to a peer session that plays 
 
 from __future__ import annotations
 
+import gc
 import json
 import socket
 import threading
@@ -28,8 +29,11 @@ from pneuma.robot.node.publisher import ARM_NAMES, FORCEPS_NAMES
 from pneuma.server.access.limits import ZenohLimits
 from pneuma.server.access.tokens import TokenStore
 from pneuma.server.app import create_app
+from pneuma.server.bridge import RobotLink
 from pneuma.server.home import tokens_path
+from pneuma.server.scene import RobotScene
 from pneuma.server.service import Service, build
+from pneuma.server.viewer import Viewer
 
 LIMITS = ZenohLimits(max_robots=20, info_attempts=3, info_retry_s=0.2)
 """Room for the 15 fake robots and a few more; a robot without info given up on within a second."""
@@ -163,6 +167,12 @@ def console_threads() -> set[threading.Thread]:
     return {t for t in threading.enumerate() if not t.name.startswith("AnyIO worker")}
 
 
+def robot_objects() -> list[str]:
+    """The robots' links, viewers and scenes still in memory (after a collection)."""
+    gc.collect()
+    return [o.__class__.__name__ for o in gc.get_objects() if isinstance(o, Viewer | RobotLink | RobotScene)]
+
+
 def until(pred: Callable[[], Any], what: str, timeout_s: float = WAIT_S) -> Any:
     deadline = time.monotonic() + timeout_s
     while True:
@@ -269,6 +279,7 @@ def test_fifteen_fake_robots_are_listed_while_announced_and_gone_with_their_view
     assert c.stats() == {"robots": {}, "zenoh": c.stats()["zenoh"]}
     assert c.stats()["zenoh"]["robots_listed"] == 0 and c.stats()["zenoh"]["robots_pending"] == 0
     until(lambda: console_threads() <= threads_before, "the viewers' and links' threads ended")
+    until(lambda: not robot_objects(), "no link, viewer or scene of theirs left in memory", 10.0)
     for port in ports:  # each viewer's viser server is closed
         with socket.socket() as s:
             assert s.connect_ex(("127.0.0.1", port)) != 0, f"viewer port {port} still open"
@@ -311,3 +322,21 @@ def test_robot_ids_past_the_bound_are_refused_and_counted(tmp_path: Path) -> Non
         until(lambda: gone not in c.listed(), f"{gone} gone")  # noqa: B023
         c.robots.announce("late", valid_info)
         until(lambda: "late" in c.listed(), "the late robot listed")  # noqa: B023
+
+
+def test_a_token_declared_again_at_once_is_one_robot_with_one_viewer(console: Console) -> None:
+    c = console
+    c.robots.announce("flappy", valid_info)
+    until(lambda: "flappy" in c.service.viewers, "flappy's viewer")
+    first = c.service.viewers["flappy"]
+    for _ in range(5):  # a robot restarting, fast: gone and back before the console caught up
+        c.robots.withdraw("flappy")
+        c.robots.announce("flappy", valid_info)
+    until(lambda: c.service.viewers.get("flappy") not in (None, first), "a new viewer for flappy")
+    time.sleep(1.0)  # whatever was still under way has settled
+    assert c.listed() == {"flappy"} and list(c.service.viewers) == ["flappy"]
+    assert set(c.service.console.bridge.links) == {"flappy"} and not c.service.console.bridge.pending
+    viewer = c.service.viewers["flappy"]
+    assert viewer.link is c.service.console.bridge.links["flappy"], "the viewer shows the listed link"
+    c.robots.put("flappy", P.OPERATING_STATE, operating_state(7).to_json())
+    until(lambda: c.get("/api/robots/flappy/state")["operating_state"], "its state through the new link")
