@@ -151,13 +151,13 @@ class PivotServo:
             self.q_goal = self._ik_from + (self._ik_to - self._ik_from) * (self._phase / IK_EVERY_TICKS)
             return self.q_goal.copy()
         self.q_goal = self._ik_to.copy()
-        if np.array_equal(self.cmd, self._cmd_solved):  # nothing new to solve: the goal stays
+        if self.cmd.tolist() == self._cmd_solved.tolist():  # nothing new to solve: the goal stays
             self._ik_from = self._ik_to = self.q_goal.copy()
             self._seg_v = np.zeros(6)
             return self.q_goal.copy()
         sol = self._solver.solve(self.rcm, pv.PivotPose.from_array(self.cmd), self.q_goal)
         reason = sol.ik.reason
-        jump = float(np.max(np.abs(sol.ik.joints_rad - self.q_goal)))
+        jump = float(abs(sol.ik.joints_rad - self.q_goal).max())
         if sol.ik.reachable and jump > MAX_IK_JUMP_RAD:
             reason = (
                 f"the inverse kinematics would jump {math.degrees(jump):.0f} deg to another "

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pneuma.robot.model import arm as arm_model
 from pneuma.robot.model.params import NOMINAL, PivotParams, RobotParams
-from pneuma.robot.model.rotations import Mat3, rot_seq
+from pneuma.robot.model.rotations import Mat3
 
 Vec = NDArray[np.float64]
 
@@ -43,8 +43,14 @@ class PivotPose:
 def tip_pose(p_base_rcm: Vec, pivot: PivotPose) -> tuple[Vec, Mat3]:
     """Tip position and orientation for a pivot pose: eq. (14) P_op = R_op [0 D 0]',
     eq. (16) P_t = P_op + P_rcm, eq. (17) R_t = R_op."""
-    R_op = rot_seq("ZXY", [pivot.yaw_rad, pivot.pitch_rad, pivot.roll_rad])
-    p_op = R_op @ np.array([0.0, pivot.depth_m, 0.0])
+    # R_op = Rz(yaw) Rx(pitch) Ry(roll), eq. (15), in floats (the pivot servo asks 200 times a second)
+    cy, sy = math.cos(pivot.yaw_rad), math.sin(pivot.yaw_rad)
+    cp, sp = math.cos(pivot.pitch_rad), math.sin(pivot.pitch_rad)
+    cr, sr = math.cos(pivot.roll_rad), math.sin(pivot.roll_rad)
+    zx = ((cy, -sy * cp, sy * sp), (sy, cy * cp, -cy * sp), (0.0, sp, cp))  # Rz Rx, by rows
+    R_op = np.array([[r[0] * cr - r[2] * sr, r[1], r[0] * sr + r[2] * cr] for r in zx])
+    D = pivot.depth_m
+    p_op = np.array([D * zx[0][1], D * zx[1][1], D * zx[2][1]])  # R_op [0 D 0]'
     return np.asarray(p_base_rcm, dtype=np.float64) + p_op, R_op
 
 
