@@ -197,9 +197,9 @@ class RobotLink:
             except P.DroppedError as exc:
                 self._dropped(exc)
                 continue
-            assert isinstance(info, P.RobotInfo)
-            if info.robot_id != self.id:
-                self._dropped(P.DroppedError("invalid", f"info: robot_id {info.robot_id!r}, not {self.id!r}"))
+            if not isinstance(info, P.RobotInfo) or info.robot_id != self.id:
+                why = f"info: robot_id {getattr(info, 'robot_id', None)!r}, not {self.id!r}"
+                self._dropped(P.DroppedError("invalid", why))
                 continue
             self.info = info
         return self.info
