@@ -305,3 +305,25 @@ def test_up_sigint_stops_both_children(up: Up) -> None:
     assert up.stdout[:2] == [f"operator: {up.urls['operator']}", f"monitor: {up.urls['monitor']}"]
     assert len(up.stdout) == 2, up.stdout
     assert any("stopped" in line for line in up.stderr), up.tail()
+
+
+def test_up_stops_at_once_on_sigint_while_it_starts(tmp_path: Path) -> None:
+    """Ctrl-C before the console is ready: `pneuma up` stops what it started and exits within a few
+    seconds, not at the end of its 30 s start-up limit."""
+    u = start_up(tmp_path, free_port(), free_port())
+    try:
+        deadline = time.monotonic() + READY_LIMIT_S
+        while not any("[robot]" in line for line in u.stderr):  # its robot child has started
+            assert u.proc.poll() is None and time.monotonic() < deadline, u.tail()
+            time.sleep(0.05)
+        assert u.urls == {} and not u.stdout, "still starting"
+        t0 = time.monotonic()
+        u.proc.send_signal(signal.SIGINT)
+        rc = u.proc.wait(STOP_LIMIT_S)
+        took = time.monotonic() - t0
+    finally:
+        stop(u.proc)
+        u.finish()
+    assert rc == 130, u.tail()
+    assert took < 10.0, took
+    assert processes_mentioning(u.zenoh) == {}, "a child still on this stack's Zenoh port"
