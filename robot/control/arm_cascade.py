@@ -137,7 +137,7 @@ class ArmCascade:
     def follow(self, goal_rad: F64) -> None:
         """A goal that moves each tick (the pivot servo's): followed within the limits, its
         velocity (from the goal before) fed forward."""
-        goal = np.clip(goal_rad, self.q_lo, self.q_hi)
+        goal = np.minimum(np.maximum(goal_rad, self.q_lo), self.q_hi)  # np.clip's result, every tick
         self._goal_qd = (goal - self.goal) / self.dt_s if self._following else np.zeros(6)
         self.goal = goal
         self._following = True
