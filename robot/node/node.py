@@ -44,6 +44,7 @@ from pneuma.robot.node.publisher import (
     publish_streams,
     state_fields,
 )
+from pneuma.robot.node.queries import answering
 from pneuma.robot.runtime.loop import Pacer
 from pneuma.robot.runtime.supervisor import Result, Supervisor
 
@@ -87,10 +88,11 @@ class RobotNode:
         self._behind = False
         self._stop = threading.Event()
         self.alive = self.session.liveliness().declare_token(P.key(self.id, P.ALIVE))
-        self._queryable = self.session.declare_queryable(P.key(self.id, P.CMD, "*"), self._on_command)
+        queryable = self.session.declare_queryable
+        self._queryable = queryable(P.key(self.id, P.CMD, "*"), answering(self._on_command))
         self.publish_hz = publish_hz
         self._info: P.RobotInfo | None = None
-        self._info_queryable = self.session.declare_queryable(P.key(self.id, P.INFO), self._on_info)
+        self._info_queryable = queryable(P.key(self.id, P.INFO), answering(self._on_info))
         self._servo_sub = self.session.declare_subscriber(P.key(self.id, P.PIVOT_SERVO_JP), self._on_servo)
         self._commanders: set[str] = set()
         self._cmd_lock = threading.Lock()

@@ -28,6 +28,7 @@ import zenoh
 from mcap.reader import McapReader
 from mcap.records import Channel, Message, Schema
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
+from pneuma.robot.node.queries import answering
 from pneuma.robot.recording import schema as S  # noqa: N812
 from pneuma.robot.recording.reader import open_reader
 from pneuma.robot.recording.writer import INFO_METADATA, RAW_ENCODING, RecordingError
@@ -176,9 +177,10 @@ class Replay:
             encoding=zenoh.Encoding("application/json").with_schema(P.encoding_name("replay_status")),
         )
         self._decl.append(self._status_pub)
-        self._decl.append(session.declare_queryable(P.key(self.id, P.INFO), self._on_info))
-        self._decl.append(session.declare_queryable(P.key(self.id, P.CMD, "*"), self._on_cmd))
-        self._decl.append(session.declare_queryable(P.key(self.id, P.REPLAY_CONTROL), self._on_control))
+        self._decl.append(session.declare_queryable(P.key(self.id, P.INFO), answering(self._on_info)))
+        self._decl.append(session.declare_queryable(P.key(self.id, P.CMD, "*"), answering(self._on_cmd)))
+        control = answering(self._on_control)
+        self._decl.append(session.declare_queryable(P.key(self.id, P.REPLAY_CONTROL), control))
         self._decl.append(session.liveliness().declare_token(alive))
         with self._lock:
             self._anchor_wall = time.monotonic()
