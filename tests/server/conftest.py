@@ -210,7 +210,34 @@ def reset(stack: Stack) -> None:
         with contextlib.suppress(Exception):
             stack.call("DELETE", f"/api/robots/{ROBOT}/lease", who=who)
     stack.call("POST", f"/api/robots/{ROBOT}/lease", {"takeover": True}, who="alice")
+    withdraw(stack)
     st = stack.state()["operating_state"]
     if st["state"] != "DISABLED":
         stack.call("POST", f"/api/robots/{ROBOT}/disable", who="alice")
     stack.call("DELETE", f"/api/robots/{ROBOT}/lease", who="alice")
+
+
+WITHDRAWN_M = 0.003
+"""Within the robot's 5 mm withdrawn tolerance (it refuses home with the tool further in)."""
+
+
+def withdraw(stack: Stack) -> None:
+    """With alice's lease: a tool left inserted about the registered RCM (a test's pivot, then the
+    arm settling after disable) is withdrawn in pivot mode, as an operator would, so the next test
+    can home. Nothing if it is out already or cannot pivot (the test that needs it then says why)."""
+    base = f"/api/robots/{ROBOT}"
+    v = stack.state()
+    pm = v["pivot_measured"]
+    if not v["operating_state"]["rcm_registered"] or pm is None or pm[2] <= WITHDRAWN_M:
+        return
+    if v["operating_state"]["state"] != "ENABLED":
+        stack.call("POST", f"{base}/disable", who="alice")
+        if stack.call("POST", f"{base}/enable", who="alice").status != 200:
+            return
+    if stack.call("POST", f"{base}/mode", {"mode": "pivot"}, who="alice").status != 200:
+        return
+    target = {"yaw_rad": pm[0], "pitch_rad": pm[1], "depth_m": 0.0, "roll_rad": pm[3]}
+    if stack.call("PUT", f"{base}/pivot", target, who="alice").status == 200:
+        with contextlib.suppress(AssertionError):
+            stack.wait_state(lambda s: (s["pivot_measured"] or [0, 0, 1])[2] <= WITHDRAWN_M, timeout=20)
+    stack.call("POST", f"{base}/mode", {"mode": "hold"}, who="alice")
