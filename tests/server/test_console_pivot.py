@@ -15,13 +15,17 @@ def test_operator_registers_rcm_and_pivots_the_tool(clean: Stack) -> None:
     assert s.call("POST", f"{base}/enable", who="alice").status == 200
     assert s.call("POST", f"{base}/home", who="alice").status == 200
     s.wait_state(lambda v: not v["operating_state"]["is_busy"], timeout=20)
-    deadline = time.monotonic() + 15
+    # the arm settles within about 3 s of home here; once in three runs of this module after
+    # test_client's it kept moving past 15 s (not seen in lockstep): the joints are kept to say how
+    deadline = time.monotonic() + 30
+    seen: list[list[float]] = []
     while True:
         r = s.call("POST", f"{base}/rcm/register", who="alice")
         if r.status == 200 or time.monotonic() > deadline:
             break
+        seen.append([round(math.degrees(q), 2) for q in s.state()["arm_js"] or []])
         time.sleep(0.2)
-    assert r.status == 200, r.body
+    assert r.status == 200, (r.body, "arm joints (deg) while refused, the last 10:", seen[-10:])
     assert s.call("POST", f"{base}/mode", {"mode": "pivot"}, who="alice").status == 200
     target = {"yaw_rad": math.radians(10), "pitch_rad": math.radians(-5), "depth_m": 0.08, "roll_rad": 0.0}
     r = s.call("PUT", f"{base}/pivot", target, who="alice")

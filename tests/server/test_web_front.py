@@ -254,6 +254,26 @@ def test_a_50_mb_body_is_refused_before_it_is_sent(stack: Stack, who: str | None
     assert ("token" if status == 401 else "at most 65536 bytes") in detail(body)
 
 
+def read_response(sock: socket.socket) -> bytes:
+    """One HTTP response, its head and its Content-Length of body (they may come in several reads),
+    or what came before the console closed the connection."""
+    data = b""
+    while True:
+        head, sep, body = data.partition(b"\r\n\r\n")
+        if sep:
+            length = [
+                ln.split(b":", 1)[1]
+                for ln in head.split(b"\r\n")
+                if ln.lower().startswith(b"content-length:")
+            ]
+            if length and len(body) >= int(length[0]):
+                return data
+        chunk = sock.recv(65536)
+        if not chunk:
+            return data
+        data += chunk
+
+
 def test_a_chunked_body_over_the_cap_is_413(stack: Stack) -> None:
     """Without a Content-Length the body is counted as it comes: 80 KiB in 4 KiB chunks (which fit in
     the socket's buffers, so the client can read the answer) is refused once past 64 KiB."""
@@ -264,7 +284,7 @@ def test_a_chunked_body_over_the_cap_is_413(stack: Stack) -> None:
         sock.sendall(("\r\n".join(head) + "\r\n\r\n").encode())
         for _ in range(20):
             sock.sendall(b"1000\r\n" + b"x" * 4096 + b"\r\n")
-        answer = sock.recv(65536)
+        answer = read_response(sock)
     finally:
         sock.close()
     assert answer.split()[1] == b"413", answer[:200]
