@@ -35,8 +35,9 @@ stream crosses the console process, which shares the host with the robot and the
 500 ms while the robot's watchdogs counted loop ticks, whose length in wall time followed the loop's
 lag: a loop catching up after a stall ran up to 50 ticks back to back with no chance for a setpoint
 to arrive, a starved one stretched 500 ms to 2.9 s, and no smaller value held on this 2-core host.
-The watchdogs are moving to the monotonic clock (issue 12's supervisor): this is wall time. Not yet
-measured: the issue's ten minutes of console streaming with eight monitor pages open. Seen: at a
+The watchdogs run on the monotonic clock (the supervisor): this is wall time. The issue's ten minutes
+of console streaming with eight monitor pages open (``pneuma bench soak``) tripped it 174 times on
+this host, the pages' software rendering taking the two cores (docs/performance.md). Seen: at a
 load average of 9 on this host the stream's setpoints arrived up to 267 ms apart, which trips it
 (tests on this shared host raise it, as ``pneuma demo --servo-timeout-ms`` allows). The stream
 carries a target (inside the limits, approached at the pivot rate limit), not a velocity: a trip
