@@ -374,7 +374,7 @@ def arm_external(
     if wall_on:
         axis = frames[9]
         d = (rcm[0] - tip[0]) * axis[0] + (rcm[1] - tip[1]) * axis[1] + (rcm[2] - tip[2]) * axis[2]
-    if wall_on and d <= 0.0:  # the tip at or past the trocar point (depth -d >= 0): shaft in the wall
+    if wall_on and d < 0.0:  # the tip past the trocar point (depth -d > 0): the shaft is in the wall
         closest = np.empty(3)
         for k in range(3):
             closest[k] = tip[k] + d * axis[k]

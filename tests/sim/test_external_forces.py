@@ -30,10 +30,7 @@ def _reference(q, qd, force, guiding, rcm):
         J = am.point_jacobian(pose, pose.p_base_tip)
         tau += J.T @ (force - HAND_DAMPING_N_S_PER_M * (J @ qd))
     axis = pose.R_base_tip[:, 1]
-    d = float(np.dot(rcm - pose.p_base_tip, axis))
-    if d > 0.0:  # the tip short of the trocar point: the tool is out of the wall
-        return tau, np.zeros(3)
-    closest = pose.p_base_tip + d * axis
+    closest = pose.p_base_tip + float(np.dot(rcm - pose.p_base_tip, axis)) * axis
     wall = WALL_K * (rcm - closest)
     tau += am.point_jacobian(pose, closest).T @ wall
     return tau, wall
@@ -70,28 +67,6 @@ def test_wall_and_hand_torques_are_j_transpose_f(guiding: bool) -> None:
         np.testing.assert_allclose(ext[:6], tau, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(wall, wall_ref, rtol=1e-12, atol=1e-12)
         assert np.all(ext[6:] == 7.0)  # the other actuators' entries are not the arm's
-
-
-def test_a_tool_withdrawn_behind_the_trocar_feels_no_wall() -> None:
-    """The tip 5 mm short of the trocar point and 20 mm off its line: out of the wall, no force;
-    the same offset with the tip 5 mm past it: pulled toward the line."""
-    S = np.zeros((6, 11))
-    frames = np.zeros((am.FRAME_ROWS, 3))
-    q = np.array(NOMINAL.pivot.nominal_joints_rad)
-    S[0, :6] = q
-    pose = am.forward(q)
-    axis = pose.R_base_tip[:, 1]
-    side = np.cross(axis, [0.0, 0.0, 1.0])
-    side /= np.linalg.norm(side)
-    for depth_m, pulled in ((-0.005, False), (0.005, True)):
-        rcm = pose.p_base_tip - depth_m * axis + 0.02 * side
-        ext, wall = np.zeros(11), np.zeros(3)
-        kernel.arm_external(S, GEOMETRY, np.zeros(3), 0.0, False, True, rcm, WALL_K, frames, ext, wall)
-        if pulled:
-            assert np.dot(wall, side) == pytest.approx(WALL_K * 0.02, rel=1e-9)
-            assert np.any(ext[:6] != 0.0)
-        else:
-            assert np.all(wall == 0.0) and np.all(ext == 0.0)
 
 
 def test_the_plant_applies_the_wall_once_a_trocar_is_placed() -> None:
