@@ -349,9 +349,7 @@ def arm_external(
 ) -> None:
     """Generalised forces on the arm's joints (``ext[:6]``) of a hand guiding the tool tip (its push
     ``guide_force`` and a damper ``guide_damping`` on the tip's velocity) and of the abdominal wall
-    (a spring ``wall_k`` pulling the shaft's closest point to ``rcm`` while the tip is past it, the
-    shaft in the wall; withdrawn behind it the tool is out of the trocar and nothing acts; its force in
-    ``wall_force``),
+    (a spring ``wall_k`` pulling the shaft's closest point to ``rcm``; its force in ``wall_force``),
     each mapped to the joints by J^T f. ``geometry``: L1, L2, l2, Lt; ``frames``: scratch space."""
     q = S[0]
     arm_frames(q[0], q[1], q[2], q[3], q[4], q[5], geometry[0], geometry[1], geometry[2], geometry[3], frames)
@@ -370,11 +368,9 @@ def arm_external(
             tau[i] += J[0, i] * f[0] + J[1, i] * f[1] + J[2, i] * f[2]
     for k in range(3):
         wall_force[k] = 0.0
-    d = 0.0
     if wall_on:
         axis = frames[9]
         d = (rcm[0] - tip[0]) * axis[0] + (rcm[1] - tip[1]) * axis[1] + (rcm[2] - tip[2]) * axis[2]
-    if wall_on and d < 0.0:  # the tip past the trocar point (depth -d > 0): the shaft is in the wall
         closest = np.empty(3)
         for k in range(3):
             closest[k] = tip[k] + d * axis[k]

@@ -59,9 +59,8 @@ class GripperObject:
 class AbdominalWall:
     """The abdominal wall at the trocar: pushes the shaft back toward the RCM when it leaves it.
 
-    A lateral spring on the shaft's distance from the trocar point, ``rcm_m`` in ``base``, while the
-    tip is past that point (withdrawn behind it, the tool is out of the trocar and free); 300 N/m is
-    in the range reported for insufflated abdominal walls.
+    A lateral spring on the shaft's distance from the trocar point, ``rcm_m`` in ``base``; 300 N/m
+    is in the range reported for insufflated abdominal walls.
     """
 
     enabled: bool = False
