@@ -181,9 +181,15 @@ def _issue(cn: str, ca_key: Any, ca_cert: Any, days: int, hosts: list[str] | Non
 
 
 def _write(stem: Path, key: Any, cert: Any) -> list[Path]:
+    key_path, cert_path = stem.with_suffix(".key"), stem.with_suffix(".pem")
+    write_pem(key, cert, key_path, cert_path)
+    return [cert_path, key_path]
+
+
+def write_pem(key: Any, cert: Any, key_path: Path, cert_path: Path) -> None:
+    """A private key (PKCS#8 PEM, created 0600 and moved into place whole) and its certificate (PEM)."""
     from cryptography.hazmat.primitives import serialization
 
-    key_path, cert_path = stem.with_suffix(".key"), stem.with_suffix(".pem")
     pem_key = key.private_bytes(
         serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()
     )
@@ -194,4 +200,3 @@ def _write(stem: Path, key: Any, cert: Any) -> list[Path]:
         f.write(pem_key)
     os.replace(tmp, key_path)
     cert_path.write_bytes(cert.public_bytes(serialization.Encoding.PEM))
-    return [cert_path, key_path]
