@@ -21,6 +21,7 @@ from pneuma.robot.node.config import robot_config
 from pneuma.robot.recording.reader import read_recording
 from pneuma.robot.recording.replay import Replay
 from pneuma.robot.recording.writer import RecordingError
+from scipy.stats import theilslopes
 
 ARM = P.key(ROBOT, P.ARM_MEASURED_JS)
 STATE = P.key(ROBOT, P.OPERATING_STATE)
@@ -106,10 +107,10 @@ def _first_seen(msgs: list[tuple[float, Any]]) -> dict[int, float]:
 def test_replay_publishes_the_recording_with_its_timing(robot_recording, speed: float) -> None:
     """Played at speed 1 and 2: every recorded arm/measured_js arrives (seq for seq), each when it
     was recorded scaled by the speed: the arrival times against the recorded ones have slope 1/speed
-    (within 3 %), the median message comes within 10 ms of its time, and the median of the last 5 %
-    within 50 ms (the replay does not drift). (Not the tail: on this shared 2-CPU host the replay's
-    process, or the test's, is stalled for 50-150 ms now and then, and whatever is due meanwhile is
-    late by that much.)"""
+    (within 3 %, robustly fitted), the median message comes within 10 ms of its time, and the median
+    of the last 5 % within 50 ms (the replay does not drift). (Not the tail: on this shared 2-CPU
+    host the replay's process, or the test's, is stalled for 50-150 ms now and then, and whatever is
+    due meanwhile is late by that much.)"""
     rec = read_recording(robot_recording.path)
     recorded = {d["seq"]: t / 1e9 for t, d in rec.topics[ARM]}
     with replaying(robot_recording.path, (ARM, STATE), speed=speed) as (replay, _, heard):
@@ -127,7 +128,9 @@ def test_replay_publishes_the_recording_with_its_timing(robot_recording, speed: 
     seqs = sorted(got)
     t_rec = np.array([recorded[s] for s in seqs]) - recorded[seqs[0]]
     t_got = np.array([got[s] for s in seqs]) - got[seqs[0]]
-    slope = np.polyfit(t_rec, t_got, 1)[0]
+    # Theil-Sen: the median of pairwise slopes, which a stall of either process (every message due
+    # meanwhile late by the same amount) does not tilt the way a least-squares line is tilted
+    slope = theilslopes(t_got, t_rec).slope
     assert slope == pytest.approx(1.0 / speed, rel=0.03)
     lateness = t_got - t_rec / speed
     lateness = np.abs(lateness - np.median(lateness))
