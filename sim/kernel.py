@@ -339,6 +339,7 @@ def arm_external(
     geometry: NDArray[np.float64],
     guide_force: NDArray[np.float64],
     guide_damping: float,
+    guide_grip_m: float,
     guiding: bool,
     wall_on: bool,
     rcm: NDArray[np.float64],
@@ -347,8 +348,9 @@ def arm_external(
     ext: NDArray[np.float64],
     wall_force: NDArray[np.float64],
 ) -> None:
-    """Generalised forces on the arm's joints (``ext[:6]``) of a hand guiding the tool tip (its push
-    ``guide_force`` and a damper ``guide_damping`` on the tip's velocity) and of the abdominal wall
+    """Generalised forces on the arm's joints (``ext[:6]``) of a hand guiding the tool (its push
+    ``guide_force`` and a damper ``guide_damping`` on the velocity of the point it holds,
+    ``guide_grip_m`` behind the tip along the shaft: 0 is the tip) and of the abdominal wall
     (a spring ``wall_k`` pulling the shaft's closest point to ``rcm``; its force in ``wall_force``),
     each mapped to the joints by J^T f. ``geometry``: L1, L2, l2, Lt; ``frames``: scratch space."""
     q = S[0]
@@ -357,7 +359,10 @@ def arm_external(
     J = np.empty((3, 6))
     tip = frames[8]
     if guiding:
-        _point_jacobian(frames, tip, J)
+        grip = np.empty(3)
+        for k in range(3):
+            grip[k] = tip[k] - guide_grip_m * frames[9, k]
+        _point_jacobian(frames, grip, J)
         f = np.empty(3)
         for k in range(3):
             v = 0.0

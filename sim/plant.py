@@ -95,6 +95,8 @@ class Plant:
         self.ext = np.zeros(N_ACT)
         self.hand_ref_m = 0.0
         self.hand_guide_force_base_n = np.zeros(3)
+        self.hand_guide_grip_m = 0.0
+        """Where the guiding hand holds the tool: this far behind the tip along the shaft, m."""
         self._guiding = False
         self._ext_dirty = False
         self._wall_force = np.zeros(3)
@@ -129,7 +131,7 @@ class Plant:
             self._spool.copy(), S, self.P, self.G, ext, 0.0, 1, self.dt_s, truth,
         )  # fmt: skip
         kernel.arm_external(
-            S, self._geometry, np.zeros(3), HAND_DAMPING_N_S_PER_M, True, True, self._rcm, 1.0,
+            S, self._geometry, np.zeros(3), HAND_DAMPING_N_S_PER_M, 0.0, True, True, self._rcm, 1.0,
             self._frames.copy(), ext, np.zeros(3),
         )  # fmt: skip
         m = self.sensors  # its noise stream untouched
@@ -186,13 +188,21 @@ class Plant:
             raise ValueError(f"grip closure {closure} outside [0, 1]")
         self.hand_ref_m = closure * self.nominal.grasper.master.x_m_max_m
 
-    def set_hand_guide_force(self, force_base_n: F64) -> None:
-        """A hand on the instrument pushing the tool tip with ``force_base_n`` (N, base frame); while
-        it pushes, it also damps the tip (``HAND_DAMPING_N_S_PER_M``); a zero force lets go."""
+    def set_hand_guide_force(self, force_base_n: F64, grip_m: float = 0.0) -> None:
+        """A hand on the instrument pushing it with ``force_base_n`` (N, base frame) where it holds
+        it, ``grip_m`` behind the tip along the shaft (0: at the tip; a tool inserted through a
+        trocar is held outside it, on its driving unit); while it pushes, it also damps that point
+        (``HAND_DAMPING_N_S_PER_M``); a zero force lets go."""
         f = np.asarray(force_base_n, dtype=float)
         if f.shape != (3,) or not np.all(np.isfinite(f)):
             raise ValueError("hand-guide force must be 3 finite numbers in N")
+        if not 0.0 <= grip_m <= self.params.arm.geometry.Lt_m:
+            raise ValueError(
+                f"the hand holds the tool between its tip and its wrist: grip_m in "
+                f"[0, {self.params.arm.geometry.Lt_m}] m, got {grip_m}"
+            )
         self.hand_guide_force_base_n = f
+        self.hand_guide_grip_m = float(grip_m)
         self._guiding = bool(np.any(f))
         self._ext_dirty = True  # applied, or removed, from the next tick on
 
@@ -207,7 +217,8 @@ class Plant:
             self._wall_force[:] = 0.0
             return
         kernel.arm_external(
-            self.S, self._geometry, self.hand_guide_force_base_n, HAND_DAMPING_N_S_PER_M, guiding,
+            self.S, self._geometry, self.hand_guide_force_base_n, HAND_DAMPING_N_S_PER_M,
+            self.hand_guide_grip_m, guiding,
             wall.enabled, self._rcm, wall.stiffness_n_per_m, self._frames, self.ext, self._wall_force,
         )  # fmt: skip
 

@@ -36,6 +36,7 @@ from pneuma.robot.model.params.gains import GainParams
 from pneuma.robot.model.params.grasper import GrasperParams, MasterHandleParams, SlaveGripperParams
 from pneuma.robot.model.params.pivot import PivotParams
 from pneuma.robot.model.params.pneumatics import PneumaticParams
+from pneuma.robot.model.params.rcm import RcmDetectParams
 from pneuma.robot.model.params.safety import SafetyParams
 from pneuma.robot.model.params.sensors import SensorParams
 
@@ -53,6 +54,7 @@ class RobotParams:
     sensors: SensorParams = group(SensorParams)
     gains: GainParams = group(GainParams)
     safety: SafetyParams = group(SafetyParams)
+    rcm: RcmDetectParams = group(RcmDetectParams)
 
 
 NOMINAL = RobotParams()
@@ -74,6 +76,7 @@ __all__ = [
     "MasterHandleParams",
     "PivotParams",
     "PneumaticParams",
+    "RcmDetectParams",
     "RobotParams",
     "SafetyParams",
     "SensorParams",
