@@ -10,7 +10,7 @@ Routes
                                        to the page by a 303 to the same path; on the same path, its
                                        WebSocket, proxied to the robot's viser server on loopback with
                                        viser's subprotocol forwarded; under it, the keys' ``estop`` and
-                                       ``nudge`` (keys.js), with the page's cookie
+                                       ``nudge`` (keys.js) and ``rate`` (gamepad.js), with the page's cookie
 ``/api/...``                           the HTTP API (OpenAPI at ``/openapi.json``), ``Authorization: Bearer``
                                        only; its state stream also takes ``?token=`` (a browser's WebSocket
                                        cannot set headers)
@@ -38,13 +38,22 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.staticfiles import StaticFiles
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.server.access.tokens import Identity, Role
-from pneuma.server.console import Console, ConsoleError, ForbiddenError, NotFoundError
+from pneuma.server.console import (
+    PIVOT_RATE_NAMES,
+    Console,
+    ConsoleError,
+    ForbiddenError,
+    NotFoundError,
+    pivot_rate_limits,
+)
 from pneuma.server.guard import CONSOLE_COOKIE, PAGE_COOKIE, WebGuard, bearer, page_token, viser_csp
 from pneuma.server.stats import console_stats
 from pneuma.server.viewer import PageIdentity, Viewer
 
 WEB_DIR = Path(__file__).resolve().parent.parent / "web"
 STREAM_HZ_DEFAULT = 20.0
+PAGE_SCRIPTS = ("keys.js", "gamepad.js")
+"""Injected into the operator and monitor pages, each with the page's nonce (both idle on a monitor)."""
 BEARER = HTTPBearer(
     auto_error=False, description="A token from `pneuma token --role operator|monitor` (or `pneuma up`)."
 )
@@ -214,6 +223,12 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
     def nudge(robot_id: str, body: P.PivotNudge, ident: Who) -> P.RobotStateView:
         return console.nudge_pivot(ident, robot_id, body.as_list(), "api")
 
+    @app.post("/api/robots/{robot_id}/pivot/rate", response_model=P.RobotStateView, responses=WRITE)
+    def rate(robot_id: str, body: P.PivotRate, ident: Who) -> P.RobotStateView:
+        """Move the pivot target at these rates for ``dt_s`` (at most 0.1 s), each rate within the
+        robot's pivot speed limits (422 past them, with the limits)."""
+        return console.rate_pivot(ident, robot_id, body, "api")
+
     @app.get("/api/robots/{robot_id}/recording", response_model=P.RecordingStatus, responses=READ)
     def recording(robot_id: str, ident: Who) -> P.RecordingStatus:
         return console.recording_status(robot_id, ident)
@@ -322,11 +337,21 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
         except ConsoleError as exc:
             return error_page(exc)
         nonce = secrets.token_urlsafe(18)
-        boot = {"robot": robot_id, "view": view, "who": pid.who.name}
+        boot = {
+            "robot": robot_id,
+            "view": view,
+            "who": pid.who.name,
+            "pivot_rate_max": dict(zip(PIVOT_RATE_NAMES, pivot_rate_limits(), strict=True)),
+            "rate_dt_max_s": P.RATE_DT_MAX_S,
+        }
+        scripts = "".join(
+            f'<script src="/static/{js}" defer nonce="{nonce}"></script>' for js in PAGE_SCRIPTS
+        )
         inject = (
             '<script type="application/json" id="pneuma-boot">'
             + json.dumps(boot).replace("</", "<\\/")
-            + f'</script><script src="/static/keys.js" defer nonce="{nonce}"></script>'
+            + "</script>"
+            + scripts
         ).encode()
         page_html = with_nonce(viewer.client_html(), nonce).replace(b"</head>", inject + b"</head>", 1)
         return HTMLResponse(
@@ -351,6 +376,11 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
     def page_nudge(request: Request, robot_id: str, view: str, body: P.PivotNudge) -> P.RobotStateView:
         who = page_caller(request, robot_id, view)
         return console.nudge_pivot(who, robot_id, body.as_list(), "browser")
+
+    @app.post("/robots/{robot_id}/{view}/rate", include_in_schema=False)
+    def page_rate(request: Request, robot_id: str, view: str, body: P.PivotRate) -> P.RobotStateView:
+        who = page_caller(request, robot_id, view)
+        return console.rate_pivot(who, robot_id, body, "browser")
 
     @app.websocket("/robots/{robot_id}/{view}")
     async def page_socket(ws: WebSocket, robot_id: str, view: str) -> None:

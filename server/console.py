@@ -79,6 +79,17 @@ def pivot_params(info: P.RobotInfo | None) -> PivotParams:
     )
 
 
+PIVOT_RATE_NAMES = ("yaw_rad_s", "pitch_rad_s", "depth_m_s", "roll_rad_s")
+
+
+def pivot_rate_limits() -> list[float]:
+    """How fast the robot moves its pivot setpoint, [yaw, pitch, depth, roll] in rad/s and m/s: its
+    setpoint rate limiter's (:class:`~pneuma.robot.model.params.safety.SafetyParams`), the most a rate
+    command may ask for."""
+    s = NOMINAL.safety
+    return [s.pivot_rate_rad_s, s.pivot_rate_rad_s, s.insertion_rate_m_s, s.pivot_rate_rad_s]
+
+
 class Console:
     def __init__(
         self,
@@ -267,6 +278,20 @@ class Console:
         limits = pivot_params(link.info)
         new = clamp_pivot(new, limits)
         return self.set_pivot(who, robot_id, _setpoint(new), via)
+
+    def rate_pivot(self, who: Identity, robot_id: str, rate: P.PivotRate, via: Via) -> P.RobotStateView:
+        """Move the pivot target at ``rate`` for ``rate.dt_s`` (a gamepad's stick): each rate within
+        the robot's pivot speed limits (422 past them), then a nudge by rate x dt."""
+        bad = [
+            f"{name} {v:g} is past the limit: valid is [-{top:g}, {top:g}]"
+            for name, v, top in zip(PIVOT_RATE_NAMES, rate.as_list(), pivot_rate_limits(), strict=True)
+            if abs(v) > top
+        ]
+        if bad:
+            why = "pivot rate outside the robot's speed limits: " + "; ".join(bad)
+            self.audit.append(who.name, robot_id, "pivot", False, why, payload=rate.model_dump(), via=via)
+            raise InvalidError(why)
+        return self.nudge_pivot(who, robot_id, [v * rate.dt_s for v in rate.as_list()], via)
 
     # ---------------------------------------------------------------------------- recording
     def recording_status(self, robot_id: str, who: Identity | None = None) -> P.RecordingStatus:

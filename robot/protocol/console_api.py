@@ -41,6 +41,26 @@ class PivotNudge(Message):
         return [self.d_yaw_rad, self.d_pitch_rad, self.d_depth_m, self.d_roll_rad]
 
 
+RATE_DT_MAX_S = 0.1
+"""A rate command moves the target for at most this long: a page polling its pad at 50 Hz sends one
+every 20 ms, and a stalled request is never made up for with a long step."""
+
+
+class PivotRate(Message):
+    """``POST /api/robots/{id}/pivot/rate`` (and the operator page's ``rate``, gamepad.js): move the
+    pivot target at these rates for ``dt_s``. Each rate must be within the robot's pivot speed limits
+    (refused with 422 past them); the console adds ``rate x dt_s`` as a nudge."""
+
+    yaw_rad_s: Finite = 0.0
+    pitch_rad_s: Finite = 0.0
+    depth_m_s: Finite = 0.0
+    roll_rad_s: Finite = 0.0
+    dt_s: Finite = Field(gt=0.0, le=RATE_DT_MAX_S)
+
+    def as_list(self) -> list[float]:
+        return [self.yaw_rad_s, self.pitch_rad_s, self.depth_m_s, self.roll_rad_s]
+
+
 class LeaseRequest(Message):
     """``POST /api/robots/{id}/lease``: take control; ``takeover`` takes it from another holder."""
 

@@ -1,0 +1,152 @@
+// Gamepad rate control on the operator view (W3C Gamepad API, standard mapping). Nothing moves unless
+// the deadman (LB, standard button 4) is held: then the left stick drives the yaw (x) and pitch (y)
+// rates, the right stick the depth (y) and roll (x) rates, each past a dead band and scaled to a share
+// of the robot's pivot speed limits (the boot JSON's pivot_rate_max, the robot's own). Every 20 ms it
+// posts {rate, dt_s} to the page's own route (its path + /rate), which its HttpOnly cookie reaches.
+// A released deadman, a disconnected pad, a hidden or blurred tab, or a refused post (no lease, not in
+// pivot mode) stops it: nothing is sent, the setpoint holds where it is, and driving again needs the
+// deadman released and pressed anew. A 3D mouse that Chromium lists as a gamepad drives it the same way.
+"use strict";
+(function () {
+  const el = document.getElementById("pneuma-boot");
+  const boot = el ? JSON.parse(el.textContent) : {};
+  if (boot.view !== "operator" || !boot.pivot_rate_max) return;
+  const base = window.location.pathname.replace(/\/+$/, "");
+  const POLL_MS = 20;
+  const DEADMAN = 4; // standard mapping: LB
+  const DT_MAX_S = boot.rate_dt_max_s || 0.1;
+  const max = boot.pivot_rate_max;
+  const stored = (k, d) => {
+    const v = parseFloat(window.localStorage.getItem("pneuma." + k));
+    return Number.isFinite(v) ? v : d;
+  };
+  const settings = { scale: stored("pad_scale", 0.5), deadband: stored("pad_deadband", 0.1) };
+  const state = { armed: false, held: true, inflight: false, lastS: 0, why: "no gamepad", sent: 0 };
+  let blurred = false;
+  window.addEventListener("blur", () => {
+    blurred = true;
+  });
+  window.addEventListener("focus", () => {
+    blurred = false;
+  });
+
+  function shaped(a) {
+    // past the dead band, 0..1 again (no jump at its edge)
+    const m = Math.abs(a || 0);
+    const db = settings.deadband;
+    return m <= db ? 0 : (Math.sign(a) * (m - db)) / (1 - db);
+  }
+
+  function pad() {
+    const pads = navigator.getGamepads ? navigator.getGamepads() : [];
+    for (const p of pads) if (p && p.connected) return p;
+    return null;
+  }
+
+  function stop(why) {
+    state.armed = false;
+    state.why = why;
+  }
+
+  function tick() {
+    const now = performance.now() / 1000;
+    const p = pad();
+    const held = !!(p && p.buttons[DEADMAN] && p.buttons[DEADMAN].pressed);
+    const pressed = held && !state.held; // a fresh press (held at load is not one)
+    state.held = held;
+    if (!p) return stop("no gamepad");
+    if (document.visibilityState !== "visible" || blurred) return stop("page hidden or not focused");
+    if (!held) return stop("deadman released");
+    if (pressed) {
+      state.armed = true;
+      state.lastS = now - POLL_MS / 1000;
+      state.why = "driving";
+    }
+    if (!state.armed || state.inflight) return;
+    const k = settings.scale;
+    const ax = p.axes;
+    // stick right is screen right, as the arrow keys: right is -yaw, up is +pitch, up is deeper
+    const body = {
+      yaw_rad_s: -k * max.yaw_rad_s * shaped(ax[0]),
+      pitch_rad_s: -k * max.pitch_rad_s * shaped(ax[1]),
+      depth_m_s: -k * max.depth_m_s * shaped(ax[3]),
+      roll_rad_s: k * max.roll_rad_s * shaped(ax[2]),
+    };
+    const dt = Math.min(now - state.lastS, DT_MAX_S);
+    state.lastS = now;
+    if (!Object.values(body).some((v) => v !== 0)) return; // sticks at rest: the setpoint holds
+    body.dt_s = dt;
+    state.inflight = true;
+    fetch(base + "/rate", {
+      method: "POST",
+      headers: { "Content-Type": "application/json" },
+      credentials: "same-origin",
+      body: JSON.stringify(body),
+    })
+      .then((r) => {
+        if (r.ok) state.sent += 1;
+        else r.json().then((j) => stop("refused: " + j.detail), () => stop("refused " + r.status));
+      })
+      .catch((e) => stop("not sent: " + e))
+      .finally(() => {
+        state.inflight = false;
+      });
+  }
+
+  // a small badge, bottom left over the scene: the pad's state and its two settings
+  function badge() {
+    const box = document.createElement("div");
+    box.id = "pneuma-gamepad";
+    Object.assign(box.style, {
+      position: "fixed",
+      left: "8px",
+      bottom: "8px",
+      zIndex: 1000,
+      font: "12px sans-serif",
+      background: "rgba(255,255,255,0.85)",
+      padding: "4px 6px",
+      borderRadius: "4px",
+      width: "220px",
+    });
+    const line = document.createElement("div");
+    line.id = "pneuma-gamepad-state";
+    box.appendChild(line);
+    for (const [key, label, lo, hi, step] of [
+      ["scale", "speed (share of limit)", 0.05, 1, 0.05],
+      ["deadband", "dead band", 0, 0.5, 0.01],
+    ]) {
+      const row = document.createElement("label");
+      row.style.display = "block";
+      const input = document.createElement("input");
+      Object.assign(input, { type: "range", min: lo, max: hi, step, value: settings[key] });
+      input.setAttribute("aria-label", "gamepad " + label);
+      input.style.width = "90px";
+      const shown = document.createElement("span");
+      const show = () => {
+        shown.textContent = " " + label + " " + settings[key].toFixed(2);
+      };
+      input.addEventListener("input", () => {
+        settings[key] = parseFloat(input.value);
+        window.localStorage.setItem("pneuma.pad_" + key, String(settings[key]));
+        show();
+      });
+      show();
+      row.append(input, shown);
+      box.appendChild(row);
+    }
+    document.body.appendChild(box);
+    let last = "";
+    setInterval(() => {
+      const p = pad();
+      const text = p
+        ? "gamepad connected · deadman " + (state.held ? "held" : "released") + " · " + state.why
+        : "no gamepad (LB is the deadman)";
+      if (text !== last) line.textContent = last = text;
+    }, 200);
+  }
+
+  window.PNEUMA_PAD = { state, settings };
+  setInterval(tick, POLL_MS);
+  if (document.body) badge();
+  else window.addEventListener("DOMContentLoaded", badge);
+})();
