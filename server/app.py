@@ -192,8 +192,11 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
         return console.command(ident, robot_id, "mode", {"mode": body.mode.value}, "api")
 
     @app.post("/api/robots/{robot_id}/rcm/register", response_model=P.CommandResult, responses=WRITE)
-    def register_rcm(robot_id: str, ident: Who) -> P.CommandResult:
-        return console.command(ident, robot_id, "register_rcm", None, "api")
+    def register_rcm(robot_id: str, ident: Who, body: P.RegisterRcmCmd | None = None) -> P.CommandResult:
+        """No body or ``{"method": "tip"}``: the tool tip, held still; ``{"method": "auto"}``: the
+        fulcrum of the shaft lines seen while hand-guided about the trocar (409 with the reason)."""
+        cmd = None if body is None else body.model_dump()
+        return console.command(ident, robot_id, "register_rcm", cmd, "api")
 
     @app.put("/api/robots/{robot_id}/haptic_gain", response_model=P.CommandResult, responses=WRITE)
     def haptic_gain(robot_id: str, body: P.HapticGainCmd, ident: Who) -> P.CommandResult:

@@ -124,9 +124,16 @@ class Robot(ABC):
     def set_mode(self, mode: P.Mode | str) -> P.OperatingState | None:
         return self.command("mode", {"mode": _enum(P.Mode, mode, "mode").value})
 
-    def register_rcm(self, wait_still_s: float = 10.0) -> P.RobotStateView:
-        """Register the tool tip as the RCM, retrying for up to ``wait_still_s`` while the robot says
-        the tool is not still yet."""
+    def register_rcm(self, wait_still_s: float = 10.0, method: str = "tip") -> P.RobotStateView:
+        """Register the RCM. ``tip``: the tool tip, retrying for up to ``wait_still_s`` while the
+        robot says the tool is not still yet. ``auto``: the fulcrum of the shaft lines the robot saw
+        while the inserted tool was hand-guided about its trocar (raises RobotRefusedError with the
+        robot's reason, e.g. too little tilt, at once)."""
+        if method not in ("tip", "auto"):
+            raise ValueError(f"unknown RCM registration method {method!r}; methods: tip, auto")
+        if method == "auto":
+            self.command("register_rcm", {"method": "auto"})
+            return self.wait_for(lambda v: v.rcm_m is not None and _os(v).rcm_registered, 5.0, "the RCM")
         deadline = time.monotonic() + wait_still_s
         while True:
             st = self.view().operating_state

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from pneuma.robot.experiments import arm, forceps, grasper
+from pneuma.robot.experiments import arm, forceps, grasper, rcm
 from pneuma.robot.experiments.spec import Experiment
 
 EXPERIMENTS: dict[str, Experiment] = {
-    e.name: e for e in [*forceps.EXPERIMENTS, *grasper.EXPERIMENTS, *arm.EXPERIMENTS]
+    e.name: e for e in [*forceps.EXPERIMENTS, *grasper.EXPERIMENTS, *arm.EXPERIMENTS, *rcm.EXPERIMENTS]
 }

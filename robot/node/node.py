@@ -196,8 +196,8 @@ class RobotNode:
             return core.vent(msg.confirm)
         if verb == "home":
             return core.home()
-        if verb == "register_rcm":
-            return core.register_rcm()
+        if isinstance(msg, P.RegisterRcmCmd):
+            return core.register_rcm(msg.method)
         if isinstance(msg, P.ModeCmd):
             return core.set_mode(msg.mode)
         if isinstance(msg, P.HapticGainCmd):

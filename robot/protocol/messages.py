@@ -163,7 +163,8 @@ class Event(Published):
     """What happened: a command (``enable``, ``mode``, ...), ``servo_timeout``, ``commanders_lost``,
     ``fault``, ``estop``, ``setpoint_limited``, ``dropped`` (a malformed, oversized or out-of-order
     setpoint, or one from a sender not holding the stream), ``unauthorised`` (a command or setpoint
-    without a valid authenticator), ``loop_behind``, ``loop_recovered``."""
+    without a valid authenticator), ``loop_behind``, ``loop_recovered``, ``rcm_error`` (the shaft
+    strayed past the RCM bound in pivot mode: the pivot setpoint held)."""
     detail: str
 
 
@@ -268,6 +269,14 @@ class Empty(Message):
     pass
 
 
+class RegisterRcmCmd(Message):
+    """Register the RCM: ``tip``, the tool tip with the tool held still (seed 002 2.3); ``auto``,
+    the fulcrum of the shaft lines seen while hand-guided about the trocar (seed 002 section 5),
+    refused with the reason when the guiding did not show it. No payload means ``tip``."""
+
+    method: Literal["tip", "auto"] = "tip"
+
+
 COMMANDS: dict[str, type[Message]] = {
     "enable": Empty,
     "disable": Empty,
@@ -275,7 +284,7 @@ COMMANDS: dict[str, type[Message]] = {
     "resume": Empty,
     "estop": Empty,
     "home": Empty,
-    "register_rcm": Empty,
+    "register_rcm": RegisterRcmCmd,
     "mode": ModeCmd,
     "haptic_gain": HapticGainCmd,
     "hand_guide_force": HandGuideForceCmd,

@@ -15,6 +15,7 @@ fault table is docs/safety.md. In process (an experiment, a test)::
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,9 +24,11 @@ from pneuma.robot.control.pivot import PivotServo
 from pneuma.robot.io import SimControls
 from pneuma.robot.model import arm as am
 from pneuma.robot.model import pivot as pv
+from pneuma.robot.model.rcm_fit import RcmFit
 from pneuma.robot.protocol import Instrument, Mode, State
 from pneuma.robot.runtime import faults as fl
 from pneuma.robot.runtime.base import SupervisorBase
+from pneuma.robot.runtime.rcm_lines import ShaftLines
 from pneuma.robot.runtime.result import OK, Result
 from pneuma.robot.runtime.snapshot import Snapshot, take_snapshot
 from pneuma.robot.runtime.states import TRANSITIONS, transition
@@ -35,6 +38,9 @@ F64 = NDArray[np.float64]
 __all__ = ["OK", "Result", "Snapshot", "Supervisor"]
 INSTRUMENT_STREAM_MODES = (Mode.HOLD, Mode.PIVOT, Mode.JOINT)
 """The modes in which the instrument takes streamed setpoints (in teleop the master drives it)."""
+RCM_METHODS = ("tip", "auto")
+"""How ``register_rcm`` finds the RCM: at the tool tip (seed 002 2.3), or the fulcrum of the shaft
+lines seen while hand-guided (:mod:`pneuma.robot.model.rcm_fit`, seed 002 section 5)."""
 
 
 class Supervisor(SupervisorBase):
@@ -42,6 +48,22 @@ class Supervisor(SupervisorBase):
 
     faults: list[fl.Fault]
     commanders: set[str]
+    shaft_lines: ShaftLines
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.shaft_lines = ShaftLines(self.p.rcm, self.p.arm)
+        """The shaft lines seen while hand-guided since hand-guide mode was entered, for ``auto``."""
+        self.rcm_fit: RcmFit | None = None
+        """The fit an ``auto`` registration took the RCM from (None: registered at the tip)."""
+
+    def tick(self, now_s: float) -> None:
+        """:meth:`SupervisorBase.tick`, then, hand-guided, the shaft line of the measured joints
+        offered to :attr:`shaft_lines` (decimated there)."""
+        with self.lock:
+            super().tick(now_s)
+            if self.mode == Mode.HAND_GUIDE and self.state == State.ENABLED and self.frame is not None:
+                self.shaft_lines.offer(now_s, self.q)
 
     # ---------------------------------------------------------------------- state commands
     def command(self, verb: str) -> Result:
@@ -183,6 +205,8 @@ class Supervisor(SupervisorBase):
             elif mode == Mode.JOINT:
                 self.arm.servo(self.arm.q_cmd)
                 self.streams["arm"].start(self.arm.q_cmd)
+            if mode == Mode.HAND_GUIDE:
+                self.shaft_lines.clear()  # the lines of one guiding, from now on
             self._set(mode=mode)
             self.generation += 1
             self._event("mode", mode.value)
@@ -207,18 +231,49 @@ class Supervisor(SupervisorBase):
         return ""
 
     # ------------------------------------------------------------------------------ the RCM
-    def register_rcm(self) -> Result:
-        """The tool tip, by the forward kinematics of eq. (1), becomes the RCM (seed 002 2.3)."""
+    def register_rcm(self, method: str = "tip") -> Result:
+        """``tip``: the tool tip, by the forward kinematics of eq. (1), becomes the RCM (seed 002
+        2.3), the tool held still; in simulation the trocar's abdominal wall is put there.
+        ``auto``: the fulcrum of the shaft lines seen since hand-guide mode was entered
+        (:func:`pneuma.robot.model.rcm_fit.fit_fulcrum`, seed 002 section 5), in hold or
+        hand-guide; refused with what was wrong (too few lines, too little tilt, lines that share
+        no point, too uncertain) and what would help. The simulated trocar stays where it is."""
         with self.lock:
+            if method not in RCM_METHODS:
+                return Result(
+                    False, f"unknown RCM registration method {method!r}; methods: {', '.join(RCM_METHODS)}"
+                )
+            if method == "auto":
+                return self._register_rcm_auto()
             allowed = self.register_allowed()
             if not allowed.ok:
                 return allowed
             pose = am.forward(self.q, self.p.arm)
             self.rcm = pose.p_base_tip.copy()
+            self.rcm_fit = None
             if isinstance(self.io, SimControls):
                 self.io.set_trocar(self.rcm)
             self._event("rcm_registered", ", ".join(f"{v:.4f}" for v in self.rcm))
             return OK
+
+    def _register_rcm_auto(self) -> Result:
+        if self.state != State.ENABLED or self.mode not in (Mode.HOLD, Mode.HAND_GUIDE):
+            return Result(
+                False,
+                "auto RCM registration needs ENABLED in hold or hand-guide mode, after guiding the "
+                f"inserted tool about its trocar; the robot is {self.state.value} in {self.mode.value}",
+            )
+        fit = self.shaft_lines.fit()
+        if not fit.ok or fit.p_base_rcm_m is None:
+            return Result(False, f"auto RCM registration refused: {fit.refusal}")
+        self.rcm = fit.p_base_rcm_m.copy()
+        self.rcm_fit = fit
+        detail = ", ".join(f"{v:.4f}" for v in self.rcm) + (
+            f" (auto: +/-{fit.std_max_m * 1e3:.1f} mm from {fit.n_lines} shaft lines, "
+            f"{math.degrees(fit.tilt_rms_rad):.1f} deg rms tilt)"
+        )
+        self._event("rcm_registered", detail)
+        return OK
 
     def register_allowed(self) -> Result:
         if self.state != State.ENABLED:
