@@ -65,6 +65,10 @@ class OperatorPanel:
             self.mode = g.add_dropdown("Mode", MODES, initial_value=P.Mode.HOLD.value)
             self.home = g.add_button("Home", hint="move, in hold mode, to the nominal pivot pose")
             self.register = g.add_button("Register RCM", disabled=True)
+            self.register_auto = g.add_button(
+                "Auto-register RCM", disabled=True, hint="the fulcrum of the shaft lines seen while "
+                "hand-guiding the inserted tool about its trocar",
+            )  # fmt: skip
             self.register_md = g.add_markdown("")
         with g.add_folder("Pivot", order=20):
             d = math.degrees
@@ -140,6 +144,7 @@ class OperatorPanel:
             (self.register, "register_rcm"),
         ):
             self._on_click(button, verb)
+        self.register_auto.on_click(lambda _: self._cmd("register_rcm", {"method": "auto"}))
 
         @self.mode.on_update
         def _(_: Any) -> None:
@@ -279,7 +284,7 @@ class OperatorPanel:
             self.rec_md.content = rtext
         if st is None:
             return
-        for b in (self.enable, self.disable, self.mode, self.home):
+        for b in (self.enable, self.disable, self.mode, self.home, self.register_auto):
             b.disabled = not mine
         self.register.disabled = not (mine and st.register_rcm_allowed)
         why = "" if st.register_rcm_allowed else st.register_rcm_reason
