@@ -158,6 +158,15 @@ class ArmCascade:
         self._waypoints = []
         self.direct = False
 
+    def carry(self, delta_rad: F64) -> None:
+        """Shift the setpoint by ``delta_rad`` (inside the limits), and the goal with it when the arm
+        holds where it is: the pivot trim (:mod:`pneuma.robot.control.pivot_trim`) taken on as pivot
+        mode ends, so the cascades' reference stays where it was."""
+        holding = self.direct or (not self._waypoints and self.arrived())
+        self.q_cmd = np.clip(self.q_cmd + np.asarray(delta_rad, dtype=float), self.q_lo, self.q_hi)
+        if holding:
+            self.goal = self.q_cmd.copy()
+
     def check_servo(self, q_rad: object, previous: F64) -> Checked:
         """A streamed joint setpoint [q0..q5] (rad): clamped into the joint limits less the margin,
         refused if it moves any joint more than ``arm_servo_jump_max_rad`` from ``previous``."""

@@ -97,6 +97,9 @@ class PivotServo:
         self._ik_to = q0.copy()
         self._phase = 0
         self._solver = PivotSolver(params)
+        self.speed_1 = 1.0
+        """The share of its rate limits the setpoint may use now (:meth:`guard`)."""
+        self._held = False
         self.refused: PivotRefusal | None = None
         """The refusal of the latest :meth:`step`, if it refused."""
         self.last_refusal: PivotRefusal | None = None
@@ -131,6 +134,29 @@ class PivotServo:
         self.target_v = np.zeros(4)
         self._left_s = 0.0
 
+    def guard(self, rcm_error_m: float) -> str:
+        """The constraint first: with the shaft measured ``rcm_error_m`` from the RCM (seed 002 2.3:
+        it must pass through it), past ``rcm_slow_error_m`` the setpoint's rate limits shrink,
+        linearly to ``rcm_slow_floor_1`` of them at ``rcm_hold_error_m``; past that it stops where it
+        is, once until the error is back under the slowing bound (it may then move on, slowly, to
+        go back). Returns the reason when it stops, else an empty string."""
+        s = self.p.safety
+        slow, hold = s.rcm_slow_error_m, s.rcm_hold_error_m
+        if rcm_error_m <= slow:
+            self.speed_1 = 1.0
+            self._held = False
+            return ""
+        share = min(1.0, (rcm_error_m - slow) / (hold - slow))
+        self.speed_1 = 1.0 - (1.0 - s.rcm_slow_floor_1) * share
+        if rcm_error_m < hold or self._held:
+            return ""
+        self._held = True
+        self.stop()
+        return (
+            f"the shaft passes {1e3 * rcm_error_m:.1f} mm from the RCM (the bound is "
+            f"{1e3 * hold:.0f} mm): the pivot setpoint holds; move slower"
+        )
+
     def step(self) -> F64:
         """The joint goal of this tick (a copy): the setpoint moves on toward the target at the
         pivot rate limits and is solved every ``IK_EVERY_TICKS`` ticks."""
@@ -142,8 +168,9 @@ class PivotServo:
             self._left_s -= self.dt_s
         else:
             self.target_v = np.zeros(4)
+        v_max = self.v_max if self.speed_1 == 1.0 else self.v_max * self.speed_1
         self.cmd, self.cmd_v = limit_motion(
-            self.cmd, self.cmd_v, self.target, self.v_max, self.a_max, self.dt_s, self.target_v
+            self.cmd, self.cmd_v, self.target, v_max, self.a_max, self.dt_s, self.target_v
         )
         self._phase = (self._phase + 1) % IK_EVERY_TICKS
         if self._phase:
@@ -194,7 +221,7 @@ class PivotServo:
             v = dq_i / self._seg_s
             if v == 0.0:
                 continue
-            k_hi = min(k_hi, qd_max / abs(v))
+            k_hi = min(k_hi, self.speed_1 * qd_max / abs(v))
             a = qdd_max * self._seg_s
             k_acc = min(k_acc, (seg_v + a) / v if v > 0 else (seg_v - a) / v)
         k_hi = min(1.0, k_hi)

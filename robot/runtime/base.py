@@ -25,7 +25,9 @@ from pneuma.robot.control.calibration import calibration_kind
 from pneuma.robot.control.config import ControllerConfig
 from pneuma.robot.control.forceps import ForcepsFriction
 from pneuma.robot.control.forceps_servo import Forceps
+from pneuma.robot.control.ik_kernel import tip_pose
 from pneuma.robot.control.pivot import PivotServo
+from pneuma.robot.control.pivot_trim import PivotTrim
 from pneuma.robot.control.stability import beta_limit
 from pneuma.robot.control.teleop import GraspTeleop
 from pneuma.robot.io import (
@@ -37,6 +39,7 @@ from pneuma.robot.io import (
     RobotIO,
     SensorFrame,
 )
+from pneuma.robot.model import pivot as pv
 from pneuma.robot.model.params import NOMINAL, RobotParams
 from pneuma.robot.protocol import Instrument, Mode, State
 from pneuma.robot.runtime import faults as fl
@@ -90,6 +93,8 @@ class SupervisorBase:
         self.grasp = GraspTeleop(params, self.dt_s, self.config)
         self.pivot: PivotServo | None = None
         """The pivot servo about the registered RCM, while in pivot mode."""
+        self.pivot_trim = PivotTrim(params, self.dt_s)
+        """In pivot mode, the joints' standing tracking errors integrated out of their references."""
         self.beta_max = beta_limit(params)
         self.grasp.beta = min(params.gains.grasper.beta_default_1, self.beta_max)
         self.state = State.DISABLED
@@ -290,10 +295,18 @@ class SupervisorBase:
         if enabled and self.mode == Mode.HAND_GUIDE:
             return np.array(f.arm_encoder_rad, dtype=float), True
         if enabled and self.mode == Mode.PIVOT and self.pivot is not None:
+            p_tip, R_tip = tip_pose(self.q, self.p.arm)
+            held = self.pivot.guard(pv.rcm_error_m(self.pivot.rcm, p_tip, R_tip))
+            if held:
+                self._event("rcm_error", held)
             self.arm.follow(self.pivot.step())
             refused = self.pivot.refused
             if refused is not None:
                 self._event("setpoint_refused", refused.reason)
+            moving = bool(self.pivot.cmd_v.any())
+            return self.pivot_trim.update(self.arm.advance(), self.q, learning=moving), False
+        if self.pivot_trim.active:  # pivot mode has ended: the setpoint takes the trim on
+            self.arm.carry(self.pivot_trim.take())
         return self.arm.advance(), False
 
     def _control(self, f: SensorFrame, now_s: float) -> F64:

@@ -39,6 +39,21 @@ class ArmGains:
     velocity_filter_hz: float = param(
         20.0, "not given: first-order filter of the differentiated encoders, above the 2 Hz loop"
     )
+    pivot_trim_rate_per_s: tuple[float, ...] = param(
+        (2.0, 2.0, 2.0, 0.0, 2.0, 0.0),
+        "not given: in pivot mode the joint reference is trimmed by the integral of the joint's "
+        "tracking error at this rate (pneuma.robot.control.pivot_trim). The PD of Table 1 leaves the "
+        "gravity model's error as a standing offset (0.3-0.5 deg on q1, q2 with a 10 % mass "
+        "mismatch), which at the pivot's lever arms is 5 mm off the RCM. 2/s (a 0.5 s time constant, "
+        "a quarter of the 2 Hz loop's) halves the RCM error's rms on draws 0-4, 5/s and 10/s give it "
+        "back; 0 on the vanes q3 and q5, whose trim doubles their error (0.24 to 0.48 deg rms)",
+    )
+    pivot_trim_max_rad: float = param(
+        3.0 * math.pi / 180.0,
+        "not given: the trim stays within 3 deg a joint, ten times the offsets it removes; a joint "
+        "held off its reference by more (a stop, an obstacle) is the tracking watchdog's to judge, "
+        "not a reason to push harder",
+    )
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,8 @@ patient unless confirmed. The drift figures are printed (``pytest -s``) for the 
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from _supervisor_rig import Rig, gauge_max, to_state
@@ -110,7 +112,10 @@ def test_vent_is_refused_while_the_tool_may_be_in_a_patient_unless_confirmed() -
     rig = Rig()
     rig.inserted(0.10)
     r = rig.sup.vent()
-    assert not r.ok and "inserted 9" in r.reason and "withdraw" in r.reason, r.reason
+    said = re.search(r"inserted (\d+) mm", r.reason)
+    measured = rig.snap().pivot_measured
+    assert not r.ok and said is not None and "withdraw" in r.reason, r.reason
+    assert measured is not None and abs(int(said[1]) - 1e3 * measured[2]) <= 1.0, (r.reason, measured)
     s = rig.snap()
     assert s.state == State.ENABLED and s.mode == Mode.PIVOT and not s.vented
     assert rig.sup.vent(confirm=True).ok
