@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--list", action="store_true", help="list the experiments and their parameters")
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter (repeatable)"
+    )
+    p.add_argument(
+        "--draws",
+        metavar="LIST",
+        help="run on each of these mismatch draws (e.g. 0-4 or 0,3,7) and print the metrics per draw "
+        "with their spread; --json then holds every draw",
     )
     p.add_argument("--json", metavar="PATH", type=Path, help="write the result as JSON")
     p.add_argument("--plot", metavar="PATH.png", type=Path, help="write a plot of the run")
@@ -54,9 +61,12 @@ def run(args: argparse.Namespace) -> int:
     if args.name not in EXPERIMENTS:
         raise ParameterError(f"unknown experiment {args.name!r}; experiments: " + ", ".join(EXPERIMENTS))
     exp = EXPERIMENTS[args.name]
-    params = exp.resolve(parse_sets(args.set))
+    sets = parse_sets(args.set)
+    params = exp.resolve(sets)
     if args.report is not None and not args.report.is_dir():
         raise ParameterError(f"--report {args.report}: no such directory")
+    if args.draws is not None:
+        return _run_draws(exp, sets, parse_draws(args.draws), args)
     outcome = exp.run(params, ProgressBar(exp.name))
     print(f"\n{exp.name} ({exp.seed_ref}): {exp.summary}")
     print("params: " + ", ".join(f"{k}={v:g}" for k, v in params.items()))
@@ -79,4 +89,64 @@ def run(args: argparse.Namespace) -> int:
         page = args.report / f"{exp.name}.html"
         page.write_text(experiment_report(exp, params, outcome), encoding="utf-8")
         print(f"wrote {page}")
+    return 0
+
+
+MAX_DRAWS = 50
+
+
+def parse_draws(text: str) -> list[int]:
+    """``"0-4"`` -> [0, 1, 2, 3, 4]; ``"0,3,7"`` -> [0, 3, 7]; refused with the forms it takes."""
+    form = "a range A-B or a list A,B,C of mismatch draws (integers from 0)"
+    out: list[int] = []
+    try:
+        for part in text.split(","):
+            lo, sep, hi = part.strip().partition("-")
+            a = int(lo)
+            b = int(hi) if sep else a
+            if a < 0 or b < a:
+                raise ValueError
+            out.extend(range(a, b + 1))
+    except ValueError:
+        raise ParameterError(f"--draws {text!r}: expected {form}") from None
+    if len(out) > MAX_DRAWS:
+        raise ParameterError(f"--draws {text!r}: {len(out)} draws, at most {MAX_DRAWS}")
+    return sorted(set(out))
+
+
+def _run_draws(exp: Any, sets: dict[str, str], draws: list[int], args: argparse.Namespace) -> int:
+    """The experiment on each draw: a table of its numeric metrics per draw, their median and range."""
+    if "mismatch_seed" not in exp.params:
+        raise ParameterError(f"{exp.name} has no mismatch draw to vary (no mismatch_seed parameter)")
+    if "mismatch_seed" in sets:
+        raise ParameterError("--draws and --set mismatch_seed=N both choose the draw: give one")
+    if args.plot or args.report:
+        raise ParameterError("--plot and --report show one run: give them without --draws")
+    runs: dict[int, dict[str, Any]] = {}
+    for d in draws:
+        params = exp.resolve({**sets, "mismatch_seed": str(d)})
+        runs[d] = exp.run(params, ProgressBar(f"{exp.name} draw {d}")).metrics
+    print(f"\n{exp.name} ({exp.seed_ref}): {exp.summary}")
+    print("params: " + ", ".join(f"{k}={v:g}" for k, v in params.items() if k != "mismatch_seed"))
+    names = [k for k, v in runs[draws[0]].items() if isinstance(v, int | float) and not isinstance(v, bool)]
+    head = "".join(f"{f'draw {d}':>10}" for d in draws)
+    print(f"\n{'metric':<26}{head}{'median':>10}{'min-max':>16}{'paper':>10}")
+    for k in names:
+        vals = [float(runs[d][k]) for d in draws]
+        cells = "".join(f"{_fmt(v):>10}" for v in vals)
+        spread = f"{_fmt(min(vals))}-{_fmt(max(vals))}"
+        paper = _fmt(exp.paper[k]) if k in exp.paper else "-"
+        print(f"{k:<26}{cells}{_fmt(float(statistics.median(vals))):>10}{spread:>16}{paper:>10}")
+    others = [k for k in runs[draws[0]] if k not in names]
+    for k in others:
+        print(f"{k}: " + "; ".join(f"draw {d}: {_fmt(runs[d][k])}" for d in draws))
+    if args.json:
+        doc = {
+            "experiment": exp.name,
+            "params": {k: v for k, v in params.items() if k != "mismatch_seed"},
+            "draws": {str(d): runs[d] for d in draws},
+            "paper": dict(exp.paper),
+        }
+        args.json.write_text(json.dumps(doc, indent=2) + "\n")
+        print(f"\nwrote {args.json}")
     return 0

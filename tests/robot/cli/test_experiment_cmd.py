@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 
 def test_list_names_every_experiment_with_its_parameters(pneuma) -> None:
     r = pneuma("experiment", "--list")
@@ -44,3 +46,30 @@ def test_malformed_set_and_unknown_experiment_are_refused(pneuma) -> None:
     r = pneuma("experiment", "no-such-thing")
     assert r.returncode == 1 and "force-z" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_draws_runs_each_mismatch_draw_and_tabulates_them(pneuma, tmp_path) -> None:
+    """--draws 0,1: one run per draw (each its own plant: the registered RCM's offset, which the
+    mismatch moves, differs), a row per metric with the median and range, and every draw in the JSON."""
+    out = tmp_path / "pivot.json"
+    r = pneuma(
+        "experiment", "pivot", "--draws", "0,1", "--set", "periods=0.5", "--json", str(out), timeout=180
+    )
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    assert set(doc["draws"]) == {"0", "1"} and "mismatch_seed" not in doc["params"]
+    offsets = [doc["draws"][d]["rcm_registered_offset_mm"] for d in ("0", "1")]
+    assert offsets[0] != offsets[1]
+    row = next(line for line in r.stdout.splitlines() if line.startswith("rcm_error_rms_mm"))
+    assert len(row.split()) == 1 + 2 + 2 + 1, row  # name, two draws, median, range, paper
+
+
+def test_draws_are_refused_with_the_forms_they_take() -> None:
+    from pneuma.robot.cli.experiment_cmd import parse_draws
+    from pneuma.robot.errors import ParameterError
+
+    assert parse_draws("0-4") == [0, 1, 2, 3, 4]
+    assert parse_draws("3, 1,1") == [1, 3]
+    for bad in ("4-0", "a", "-1", "0-", "1.5", "0-99"):
+        with pytest.raises(ParameterError, match="draws"):
+            parse_draws(bad)
