@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 from pneuma.robot.experiments.arm import _move_time_s, _noop, _servo, _smooth, _sub
-from pneuma.robot.experiments.rig import MISMATCH_SEED, RobotRefusedError, check, make_plant, run, supervisor
+from pneuma.robot.experiments.rig import MISMATCH, RobotRefusedError, check, plant_of, run, supervisor
 from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
 from pneuma.robot.io import SimControls
 from pneuma.robot.model import arm as am
@@ -89,10 +89,10 @@ def guide_about_trocar(
     axis0: np.ndarray,
     p: dict[str, float],
     progress: Progress,
-) -> tuple[float, float]:
+) -> np.ndarray:
     """In hand-guide mode, the hand steers the point it holds through ``cycles`` cones (``pattern``
     0) or figures of 8 (1) of half-angle ``tilt_deg`` about the trocar at ``freq_hz``, then lets go.
-    Returns the true shaft's largest and rms distance from the trocar meanwhile, m."""
+    Returns the true shaft's distance from the trocar at each tick meanwhile, m."""
     check(sup.set_mode(Mode.HAND_GUIDE), "hand-guide mode")
     grip, depth = p["grip_m"], p["depth_m"]
     amp, w = math.radians(p["tilt_deg"]), 2 * math.pi * p["freq_hz"]
@@ -118,21 +118,20 @@ def guide_about_trocar(
     run(sup, RAMP_S + p["cycles"] / p["freq_hz"], hand, record, progress)
     plant.set_hand_guide_force(np.zeros(3))
     run(sup, LET_GO_S, _noop, _noop, _noop)
-    o = np.array(off)
-    return float(o.max()), float(np.sqrt(np.mean(o**2)))
+    return np.array(off)
 
 
 def run_rcm_detect(p: dict[str, float], progress: Progress) -> Outcome:
     """Insert through the trocar, hand-guide about it, register the RCM automatically; the fitted
     RCM's distance from the trocar, its reported uncertainty, and the robot's refusal if any."""
-    plant = make_plant(seed=int(p["mismatch_seed"]))
+    plant = plant_of(p)
     sup = supervisor(plant)
     trocar = pv.default_rcm(sup.p) + np.array([p["trocar_dx_m"], p["trocar_dy_m"], p["trocar_dz_m"]])
     axis0 = insert_through_trocar(
         sup, trocar, p["depth_m"], math.radians(p["axis_pitch_deg"]), _sub(progress, 0, 4)
     )
     before = sup.register_rcm("auto")  # nothing guided yet: refused
-    off_max, off_rms = guide_about_trocar(sup, plant, trocar, axis0, p, lambda f: progress((1 + 3 * f) / 4))
+    off = guide_about_trocar(sup, plant, trocar, axis0, p, lambda f: progress((1 + 3 * f) / 4))
     fit = sup.shaft_lines.fit()
     result = sup.register_rcm("auto")
     err = d_along = math.nan
@@ -151,8 +150,12 @@ def run_rcm_detect(p: dict[str, float], progress: Progress) -> Outcome:
             "registered": result.ok,
             "refusal": result.reason,
             "refused_before_guiding": before.reason,
-            "shaft_off_trocar_max_mm": 1e3 * off_max,
-            "shaft_off_trocar_rms_mm": 1e3 * off_rms,
+            "shaft_off_trocar_max_mm": 1e3 * float(off.max()),
+            "shaft_off_trocar_rms_mm": 1e3 * float(np.sqrt(np.mean(off**2))),
+        },
+        series={
+            "t_s": [round(k * sup.dt_s, 3) for k in range(0, off.size, 10)],
+            "shaft_off_trocar_mm": (1e3 * off[::10]).tolist(),
         },
     )
 
@@ -180,7 +183,7 @@ EXPERIMENTS = [
             "trocar_dx_m": Param(0.0, -0.05, 0.05, "m", OFFSET),
             "trocar_dy_m": Param(0.0, -0.05, 0.05, "m", OFFSET),
             "trocar_dz_m": Param(0.0, -0.05, 0.05, "m", OFFSET),
-            "mismatch_seed": MISMATCH_SEED,
+            **MISMATCH,
         },
         paper={"rcm_detect_error_mm": "not measured (section 5: future work); target here 2 mm"},
         run=run_rcm_detect,
