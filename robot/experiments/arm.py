@@ -15,7 +15,7 @@ import numpy as np
 from pneuma.robot.control.arm import YawInertiaModel
 from pneuma.robot.control.config import ControllerConfig
 from pneuma.robot.control.inertia import fit_inertia_model, fit_step, inertia_from_response
-from pneuma.robot.experiments.rig import MISMATCH_SEED, RobotRefusedError, check, make_plant, run, supervisor
+from pneuma.robot.experiments.rig import MISMATCH, RobotRefusedError, check, plant_of, run, supervisor
 from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
 from pneuma.robot.io import SimControls
 from pneuma.robot.model import arm as am
@@ -123,7 +123,7 @@ def run_yaw_gain(p: dict[str, float], progress: Progress) -> Outcome:
     poses = [_pose(*qq) for qq in FIG10_POSES_DEG]
     results: dict[str, list[tuple[float, float]]] = {}
     for k, (label, config) in enumerate((("fixed", FIXED_GAIN), ("variable", ControllerConfig()))):
-        plant = make_plant(seed=int(p["mismatch_seed"]))
+        plant = plant_of(p)
         fits = [fit_step(t, y, step) for t, y in _steps_on(plant, config, poses, step, _sub(progress, k, 2))]
         results[label] = [(r.omega_n_rad_s / (2 * math.pi), r.zeta) for r in fits]
     wn_f = [w for w, _ in results["fixed"]]
@@ -174,7 +174,7 @@ def estimate_yaw_inertia(plant: Plant, step_deg: float, progress: Progress) -> Y
 
 def run_inertia(p: dict[str, float], progress: Progress) -> Outcome:
     """Fixed-gain steps over the sweep; fit Table 2 on every other pose; predict the rest."""
-    plant = make_plant(seed=int(p["mismatch_seed"]))
+    plant = plant_of(p)
     sweep = _sweep_poses()
     all_poses = sweep + list(HELD_OUT_EXTRA_DEG)
     measured = _measured_inertias(plant, all_poses, math.radians(p["step_deg"]), progress)
@@ -255,7 +255,7 @@ def run_pivot(p: dict[str, float], progress: Progress) -> Outcome:
     """psi and theta follow 15 deg sinusoids at 0.2 Hz about the RCM (4.3, eq. (33)-(35)): the
     robot registers the RCM at the trocar, inserts the tool to the depth in pivot mode, then
     follows the sinusoids streamed to its pivot stream."""
-    plant = make_plant(seed=int(p["mismatch_seed"]))
+    plant = plant_of(p)
     sup = supervisor(plant)
     _register_at_trocar(sup, _sub(progress, 0, 4))
     assert sup.rcm is not None
@@ -336,7 +336,7 @@ EXPERIMENTS = [
         name="yaw-gain",
         seed_ref="seed 002 4.2, Fig. 10-11",
         summary="q0 step responses at four poses, fixed against variable PD gain (eq. (27)-(28))",
-        params={"step_deg": STEP, "mismatch_seed": MISMATCH_SEED},
+        params={"step_deg": STEP, **MISMATCH},
         paper={"omega_n_hz_variable": "2 Hz at every pose", "zeta_variable": "0.5 at every pose"},
         run=run_yaw_gain,
     ),
@@ -344,7 +344,7 @@ EXPERIMENTS = [
         name="inertia-estimation",
         seed_ref="seed 002 4.1, eq. (29)-(32), Table 2",
         summary="fixed-gain q0 steps over the pose sweep; Table 2 fitted; I(q1, q2) predicted",
-        params={"step_deg": Param(10.0, 2.0, STEP_MAX_DEG, "deg", STEP.help), "mismatch_seed": MISMATCH_SEED},
+        params={"step_deg": Param(10.0, 2.0, STEP_MAX_DEG, "deg", STEP.help), **MISMATCH},
         paper={"estimated": "Table 2"},
         run=run_inertia,
     ),
@@ -357,7 +357,7 @@ EXPERIMENTS = [
             "freq_hz": Param(0.2, 0.05, 1.0, "Hz", "frequency"),
             "depth_m": Param(0.10, 0.045, 0.18, "m", "insertion depth"),
             "periods": Param(2.0, 0.25, 10.0, "1", "periods to run"),
-            "mismatch_seed": MISMATCH_SEED,
+            **MISMATCH,
         },
         paper={"max_err_psi_deg": 2.0, "overshoot_psi_deg": 2.0},
         run=run_pivot,

@@ -14,12 +14,21 @@ from functools import lru_cache
 import numpy as np
 from pneuma.robot.control.calibration import IDENTIFICATION_CONFIG, identify_forceps_friction
 from pneuma.robot.control.forceps import ForcepsFriction
-from pneuma.robot.experiments.rig import MISMATCH_SEED, check, make_plant, run, supervisor, tick
+from pneuma.robot.experiments.rig import (
+    MISMATCH,
+    check,
+    make_plant,
+    mismatch_of,
+    plant_of,
+    run,
+    supervisor,
+    tick,
+)
 from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
 from pneuma.robot.io.signals import SensorFrame
 from pneuma.robot.runtime.supervisor import Supervisor
 from pneuma.sim.plant import Plant
-from pneuma.sim.world import Environment, ForcepsJig, GraspJig
+from pneuma.sim.world import Environment, ForcepsJig, GraspJig, Mismatch
 
 SETTLE_S = 0.5
 """Hold at the start so the force loops charge the chambers before the reference moves."""
@@ -46,19 +55,20 @@ def identify_friction(plant: Plant) -> ForcepsFriction:
 
 
 @lru_cache(maxsize=8)
-def _identified(mismatch_seed: int) -> ForcepsFriction:
-    """The friction identified on the instrument of mismatch draw ``mismatch_seed``, free of any
-    jig (deterministic: the same draw and sensor noise give the same result, so it is kept)."""
-    return identify_friction(make_plant(seed=mismatch_seed))
+def _identified(mismatch: Mismatch) -> ForcepsFriction:
+    """The friction identified on the instrument of ``mismatch``, free of any jig (deterministic:
+    the same draw and sensor noise give the same result, so it is kept)."""
+    return identify_friction(make_plant(seed=mismatch.seed, mismatch_scale=mismatch.scale))
 
 
 def _robot(p: dict[str, float], env: Environment | None = None) -> tuple[Plant, Supervisor]:
-    """The plant (mismatch draw ``mismatch_seed``) and the robot's runtime over it, enabled, its
-    forceps on the friction model of Table 1 (``identify`` 0) or, as the seed did to obtain Table 1,
-    on one identified first on this same instrument, off the jig (``identify`` 1)."""
-    seed = int(p["mismatch_seed"])
-    plant = make_plant(env, seed=seed)
-    calibrations = {f"identified on instrument {seed}": _identified(seed)} if p["identify"] else None
+    """The plant (mismatch draw ``mismatch_seed``, ``mismatch_pct`` off) and the robot's runtime
+    over it, enabled, its forceps on the friction model of Table 1 (``identify`` 0) or, as the seed
+    did to obtain Table 1, on one identified first on this same instrument, off the jig
+    (``identify`` 1)."""
+    m = mismatch_of(p)
+    plant = plant_of(p, env)
+    calibrations = {f"identified on instrument {m.seed}": _identified(m)} if p["identify"] else None
     return plant, supervisor(plant, calibrations=calibrations)
 
 
@@ -249,7 +259,7 @@ IDENTIFY = Param(
 def _force_params(freq: float) -> dict[str, Param]:
     return {
         "identify": IDENTIFY,
-        "mismatch_seed": MISMATCH_SEED,
+        **MISMATCH,
         "amplitude_deg": Param(30.0, 5.0, 60.0, "deg", "sinusoid amplitude"),
         "freq_hz": Param(freq, 0.05, 2.0, "Hz", "sinusoid frequency"),
         "periods": Param(2.0, 0.5, 20.0, "1", "how many periods to score, after the 1 s start-up"),
@@ -263,7 +273,7 @@ EXPERIMENTS = [
         summary="q1 and q2 follow 60 deg sinusoids at 0.4 and 0.5 Hz together",
         params={
             "identify": IDENTIFY,
-            "mismatch_seed": MISMATCH_SEED,
+            **MISMATCH,
             "amplitude_deg": Param(60.0, 1.0, 90.0, "deg", "amplitude of both sinusoids"),
             "freq_q1_hz": Param(0.4, 0.05, 2.0, "Hz", "q1 frequency"),
             "freq_q2_hz": Param(0.5, 0.05, 2.0, "Hz", "q2 frequency"),
@@ -279,7 +289,7 @@ EXPERIMENTS = [
         summary="a staircase reference, one step per second: the position resolution",
         params={
             "identify": IDENTIFY,
-            "mismatch_seed": MISMATCH_SEED,
+            **MISMATCH,
             "step_deg": Param(1.0, 0.1, 10.0, "deg", "step height"),
             "joint": Param(1, 1, 2, "1", "which joint, q1 or q2", integer=True),
             "steps": Param(8, 2, 30, "1", "number of steps", integer=True),

@@ -14,14 +14,14 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from pneuma.robot.experiments.rig import MISMATCH_SEED, check, make_plant, run, supervisor
+from pneuma.robot.experiments.rig import MISMATCH, check, make_plant, mismatch_of, plant_of, run, supervisor
 from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
 from pneuma.robot.model import grasper as gm
 from pneuma.robot.model.params import NOMINAL
 from pneuma.robot.protocol import Instrument, Mode
 from pneuma.robot.runtime.supervisor import Supervisor
 from pneuma.sim.plant import Plant
-from pneuma.sim.world import Environment, GripperObject, OperatorHand
+from pneuma.sim.world import Environment, GripperObject, Mismatch, OperatorHand
 
 SETTLE_S = 0.5
 SENSOR_JIG_NM_PER_M = 200.0
@@ -45,7 +45,7 @@ def _servo(sup: Supervisor, x_s_m: float) -> None:
 
 def run_free(p: dict[str, float], progress: Progress) -> Outcome:
     """A sinusoid with nothing between the jaws; the estimate should read zero (7.1, Fig. 10-11)."""
-    plant = make_plant(seed=int(p["mismatch_seed"]))
+    plant = plant_of(p)
     sup = _robot(plant)
     slave = sup.grasp.slave
     amp, off = math.radians(p["amplitude_deg"]), math.radians(p["offset_deg"])
@@ -77,7 +77,7 @@ def run_free(p: dict[str, float], progress: Progress) -> Outcome:
 
 
 def _static_grasp(
-    angle_rad: float, torques_nm: list[float], hold_s: float, mismatch_seed: int, progress: Progress
+    angle_rad: float, torques_nm: list[float], hold_s: float, mismatch: Mismatch, progress: Progress
 ) -> tuple[list[float], list[float], list[np.ndarray]]:
     """Grasp the sensor jig at ``angle_rad`` and hold each torque level for ``hold_s``.
 
@@ -91,7 +91,7 @@ def _static_grasp(
     env = Environment(
         gripper_object=GripperObject(enabled=True, contact_x_s_m=x_c, stiffness_nm_per_m=SENSOR_JIG_NM_PER_M)
     )
-    plant = make_plant(env, seed=mismatch_seed)
+    plant = make_plant(env, seed=mismatch.seed, mismatch_scale=mismatch.scale)
     sup = _robot(plant)
     stroke = (0.0, plant.nominal.grasper.slave.x_s_max_m)
     n = len(torques_nm)
@@ -126,7 +126,7 @@ def run_static(p: dict[str, float], progress: Progress) -> Outcome:
     """Torque staircase 10-80 mN m at a fixed opening (7.2, Fig. 13)."""
     torques = [k * 1e-2 for k in range(1, 9)]
     est, true, errs = _static_grasp(
-        math.radians(p["angle_deg"]), torques, p["hold_s"], int(p["mismatch_seed"]), progress
+        math.radians(p["angle_deg"]), torques, p["hold_s"], mismatch_of(p), progress
     )
     all_err = np.concatenate(errs)
     return Outcome(
@@ -148,7 +148,7 @@ def run_angle(p: dict[str, float], progress: Progress) -> Outcome:
             progress((i + frac) / len(angles))
 
         _, _, errs = _static_grasp(
-            math.radians(a), [p["torque_mnm"] * 1e-3], p["hold_s"], int(p["mismatch_seed"]), sub
+            math.radians(a), [p["torque_mnm"] * 1e-3], p["hold_s"], mismatch_of(p), sub
         )
         rmse.append(1e3 * _rmse(errs[0]))
         worst = max(worst, 1e3 * float(np.max(np.abs(errs[0]))))
@@ -165,6 +165,10 @@ def squeeze_twice(t: float) -> float:
     return min(1.0, 0.75 + 0.25 * math.sin(math.pi * s / 2.0) ** 2) if s > 0 else 0.3
 
 
+DEFAULT_MISMATCH = Mismatch()
+"""Draw 0 at 10 %, as :func:`pneuma.robot.experiments.rig.make_plant`'s defaults."""
+
+
 def bilateral_run(
     beta: float,
     angle_rad: float,
@@ -172,7 +176,7 @@ def bilateral_run(
     progress: Progress,
     stiffness_nm_per_m: float = SENSOR_JIG_NM_PER_M,
     grip: Callable[[float], float] | None = None,
-    mismatch_seed: int = 0,
+    mismatch: Mismatch = DEFAULT_MISMATCH,
     beyond_limit: bool = False,
 ) -> dict[str, np.ndarray]:
     """The robot teleoperated: the operator's hand squeezes the master (``grip(t)``, default:
@@ -188,7 +192,7 @@ def bilateral_run(
         gripper_object=GripperObject(enabled=True, contact_x_s_m=x_c, stiffness_nm_per_m=stiffness_nm_per_m),
         hand=OperatorHand(enabled=True),
     )
-    plant = make_plant(env, seed=mismatch_seed)
+    plant = make_plant(env, seed=mismatch.seed, mismatch_scale=mismatch.scale)
     sup = _robot(plant)
     if beyond_limit and beta > sup.beta_max:
         sup.grasp.beta = beta
@@ -227,7 +231,7 @@ def run_bilateral(p: dict[str, float], progress: Progress) -> Outcome:
         math.radians(p["angle_deg"]),
         SETTLE_S + p["duration_s"],
         progress,
-        mismatch_seed=int(p["mismatch_seed"]),
+        mismatch=mismatch_of(p),
     )
     after = log["t_s"] > SETTLE_S + 0.5
     grasping = after & (log["tau_est"] > 0.01)
@@ -263,7 +267,7 @@ EXPERIMENTS = [
             "offset_deg": Param(25.0, 0.0, 50.0, "deg", "mean opening"),
             "freq_hz": Param(0.5, 0.05, 3.0, "Hz", "frequency"),
             "duration_s": Param(6.0, 1.0, 60.0, "s", "scored duration"),
-            "mismatch_seed": MISMATCH_SEED,
+            **MISMATCH,
         },
         paper={"rmse_compensated_mnm": 3.0, "rmse_uncompensated_mnm": 6.0},
         run=run_free,
@@ -276,7 +280,7 @@ EXPERIMENTS = [
         params={
             "angle_deg": Param(30.0, 5.0, 50.0, "deg", "opening at the sensor"),
             "hold_s": Param(1.5, 0.4, 10.0, "s", "time at each torque level"),
-            "mismatch_seed": MISMATCH_SEED,
+            **MISMATCH,
         },
         paper={"max_error_mnm": 7.0},
         run=run_static,
@@ -289,7 +293,7 @@ EXPERIMENTS = [
         params={
             "torque_mnm": Param(56.0, 5.0, 80.0, "mN m", "grasp torque"),
             "hold_s": Param(1.5, 0.4, 10.0, "s", "time at each opening"),
-            "mismatch_seed": MISMATCH_SEED,
+            **MISMATCH,
         },
         paper={"rmse_by_angle_mnm": "smaller at small angles"},
         run=run_angle,
@@ -303,7 +307,7 @@ EXPERIMENTS = [
             "beta": Param(12.0, 0.0, 34.0, "1", "haptic gain beta"),
             "angle_deg": Param(25.0, 5.0, 50.0, "deg", "opening at the sensor"),
             "duration_s": Param(8.0, 2.0, 60.0, "s", "duration of the squeezes"),
-            "mismatch_seed": MISMATCH_SEED,
+            **MISMATCH,
         },
         paper={"rmse_estimation_mnm": 6.0, "display_ratio": 12.0},
         run=run_bilateral,
@@ -312,7 +316,7 @@ EXPERIMENTS = [
 ]
 
 
-def _hold_grasp(beta: float, duration_s: float, mismatch_seed: int, progress: Progress) -> np.ndarray:
+def _hold_grasp(beta: float, duration_s: float, mismatch: Mismatch, progress: Progress) -> np.ndarray:
     """The robot teleoperated, holding a Table 3 organ (K_o) at 25 deg with a constant grip at
     ``beta`` (also above the robot's limit: this is the check of that limit); the master's
     displacement x_m over time (the loop's oscillation shows there first)."""
@@ -323,7 +327,7 @@ def _hold_grasp(beta: float, duration_s: float, mismatch_seed: int, progress: Pr
         progress,
         stiffness_nm_per_m=60.2,
         grip=lambda t: 0.8 if t > 0.3 else 0.3,
-        mismatch_seed=mismatch_seed,
+        mismatch=mismatch,
         beyond_limit=True,
     )
     return log["x_m"]
@@ -356,7 +360,7 @@ def run_stability(p: dict[str, float], progress: Progress) -> Outcome:
         def sub(frac: float, i: int = i) -> None:
             progress((i + frac) / 2)
 
-        x = _hold_grasp(factor * beta_max, p["duration_s"], int(p["mismatch_seed"]), sub)
+        x = _hold_grasp(factor * beta_max, p["duration_s"], mismatch_of(p), sub)
         rates.append(growth_rate_per_s(x, start_s=2.0))
     threshold = p["growth_threshold_per_s"]
     return Outcome(
@@ -386,7 +390,7 @@ EXPERIMENTS.append(
                 "envelope growth above which the loop does not settle (the slave's stick-slip keeps a "
                 "small limit cycle at any gain, so the test is growth, not silence)",
             ),
-            "mismatch_seed": MISMATCH_SEED,
+            **MISMATCH,
         },
         paper={"beta_max": 34.5, "stable_at_0_9": True, "unstable_at_1_1": True},
         run=run_stability,

@@ -49,6 +49,31 @@ MISMATCH_SEED = Param(
 )
 """The experiments' parameter for :func:`make_plant`'s ``seed``."""
 
+MISMATCH_PCT = Param(
+    10.0,
+    0.0,
+    50.0,
+    "%",
+    "how far the plant's physical parameters are off the nominal ones the controllers use: each "
+    "scaled by a factor drawn in [1 - pct/100, 1 + pct/100] (10: masses, friction, valves and "
+    "volumes known to a tenth)",
+)
+"""The experiments' parameter for :func:`make_plant`'s ``mismatch_scale``, in per cent."""
+
+MISMATCH: dict[str, Param] = {"mismatch_seed": MISMATCH_SEED, "mismatch_pct": MISMATCH_PCT}
+"""Every experiment's plant parameters: which draw, and how far off."""
+
+
+def mismatch_of(p: Mapping[str, float]) -> Mismatch:
+    """The mismatch an experiment's resolved parameters ask for (:data:`MISMATCH`)."""
+    return Mismatch(scale=p["mismatch_pct"] / 100.0, seed=int(p["mismatch_seed"]))
+
+
+def plant_of(p: Mapping[str, float], env: Environment | None = None) -> Plant:
+    """:func:`make_plant` on the draw and scale of an experiment's resolved parameters."""
+    m = mismatch_of(p)
+    return make_plant(env, seed=m.seed, mismatch_scale=m.scale)
+
 
 def supervisor(
     plant: Plant,

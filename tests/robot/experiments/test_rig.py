@@ -54,3 +54,24 @@ def test_a_robot_that_leaves_enabled_stops_the_run() -> None:
     with pytest.raises(RobotRefusedError, match="went FAULT"):
         run(sup, 0.1, stop_at_50ms, seen.append, lambda f: None)
     assert len(seen) == 49, "nothing is recorded from the tick the robot stopped on"
+
+
+def test_every_experiment_takes_the_mismatch_draw_and_its_size() -> None:
+    """--set mismatch_seed=N and mismatch_pct=P on every experiment: P 0 is the nominal plant (a
+    perfect model), and on one draw a larger P moves each perturbed parameter proportionally
+    further from its nominal value."""
+    from pneuma.robot.experiments.registry import EXPERIMENTS
+    from pneuma.robot.experiments.rig import plant_of
+
+    for e in EXPERIMENTS.values():
+        assert {"mismatch_seed", "mismatch_pct"} <= set(e.params), e.name
+    p = EXPERIMENTS["pivot"].resolve({"mismatch_seed": "3", "mismatch_pct": "0"})
+    exact = plant_of(p)
+    assert exact.params == exact.nominal
+    m10 = plant_of(EXPERIMENTS["pivot"].resolve({"mismatch_seed": "3"})).params.arm.masses.M1_kg
+    m20 = plant_of(
+        EXPERIMENTS["pivot"].resolve({"mismatch_seed": "3", "mismatch_pct": "20"})
+    ).params.arm.masses.M1_kg
+    nominal = exact.nominal.arm.masses.M1_kg
+    assert m10 != nominal
+    assert (m20 - nominal) == pytest.approx(2.0 * (m10 - nominal))
