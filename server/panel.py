@@ -20,7 +20,8 @@ from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as 
 from pneuma.robot.model import pivot as pv
 from pneuma.server.access.tokens import Identity
 from pneuma.server.bridge import RobotLink
-from pneuma.server.console import Console, ConsoleError, clamp_pivot, pivot_params
+from pneuma.server.console import Console, ConsoleError, clamp_pivot, pivot_params, pivot_rate_limits
+from pneuma.server.fixed_text import FixedText, escape
 
 HAND_GUIDE_STIFFNESS_N_PER_M = 200.0
 """Dragging the hand-guide handle 5 cm from the tool pulls it with 10 N (a firm hand)."""
@@ -28,6 +29,7 @@ HAND_GUIDE_MAX_N = 20.0
 HAND_GUIDE_PERIOD_S = 0.05
 """Hand-guiding force updates while dragging: 20 per second."""
 MODES = tuple(m.value for m in P.Mode)
+REC_IDLE = "Records everything the robot publishes and every command (MCAP)."
 
 
 def pivot_from_point(p_base_rcm: np.ndarray, p_base_tip: np.ndarray, roll_rad: float) -> list[float]:
@@ -39,6 +41,17 @@ def pivot_from_point(p_base_rcm: np.ndarray, p_base_tip: np.ndarray, roll_rad: f
         return [0.0, 0.0, 0.0, roll_rad]
     u = d / depth
     return [math.atan2(-u[0], u[1]), math.asin(max(-1.0, min(1.0, u[2]))), depth, roll_rad]
+
+
+def gamepad_mapping_md() -> str:
+    """What the operator page's gamepad does (web/static/gamepad.js), with the robot's speed limits."""
+    yaw, _, depth, _ = pivot_rate_limits()
+    return (
+        "Hold **LB** (the deadman), then: left stick x **yaw**, y **pitch**; right stick y **depth**, "
+        f"x **roll**. Full stick: {math.degrees(yaw):.0f} deg/s, {1e3 * depth:.0f} mm/s (the robot's "
+        "limits) times the speed share set bottom left. Released LB, a hidden or unfocused page or no "
+        "lease: the setpoint holds. Triggers are not mapped (grip: the slider below)."
+    )
 
 
 class OperatorPanel:
@@ -56,7 +69,7 @@ class OperatorPanel:
         self.limits = lim
         g = client.gui
         with g.add_folder("Control", order=10):
-            self.lease_md = g.add_markdown("")
+            self.lease_md = FixedText(g, 2)
             self.take = g.add_button("Take control", icon=viser.Icon.HAND_STOP)
             self.release = g.add_button("Release control", visible=False)
             self.enable = g.add_button("Enable", color="green")
@@ -69,7 +82,7 @@ class OperatorPanel:
                 "Auto-register RCM", disabled=True, hint="the fulcrum of the shaft lines seen while "
                 "hand-guiding the inserted tool about its trocar",
             )  # fmt: skip
-            self.register_md = g.add_markdown("")
+            self.register_md = FixedText(g, 2)
         with g.add_folder("Pivot", order=20):
             d = math.degrees
             self.yaw = g.add_slider("Yaw (deg)", d(lim.yaw_range_rad[0]), d(lim.yaw_range_rad[1]), 0.1, 0.0)
@@ -87,6 +100,8 @@ class OperatorPanel:
                 "Roll (deg)", d(lim.roll_range_rad[0]), d(lim.roll_range_rad[1]), 0.5, 0.0
             )
             self.pivot_md = g.add_markdown("Arrow keys nudge yaw and pitch, PgUp/PgDn depth (Shift: x5).")
+        with g.add_folder("Gamepad", order=25):
+            g.add_markdown(gamepad_mapping_md())
         with g.add_folder("Haptics and grip", order=30):
             self.gain = g.add_slider("Haptic gain", 0.0, max(0.1, info.haptic_gain_max), 0.1, 0.0)
             self.gain_exact = g.add_number("Haptic gain (exact)", 0.0, min=0.0, step=0.1)
@@ -94,7 +109,8 @@ class OperatorPanel:
             self.grip = g.add_slider("Grip closure", 0.0, 1.0, 0.01, 0.0)
         with g.add_folder("Recording", order=40):
             self.rec_button = g.add_button("Start recording", icon=viser.Icon.PLAYER_RECORD)
-            self.rec_md = g.add_markdown("Records everything the robot publishes and every command (MCAP).")
+            self.rec_md = FixedText(g, 2)
+            self.rec_md.set(REC_IDLE)
         sc = client.scene
         self.target = sc.add_transform_controls(
             "/pneuma/pivot_target", scale=0.06, disable_rotations=True, visible=False, depth_test=False
@@ -144,7 +160,10 @@ class OperatorPanel:
             (self.register, "register_rcm"),
         ):
             self._on_click(button, verb)
-        self.register_auto.on_click(lambda _: self._cmd("register_rcm", {"method": "auto"}))
+
+        @self.register_auto.on_click
+        def _(_: Any) -> None:
+            self._cmd("register_rcm", {"method": "auto"})
 
         @self.mode.on_update
         def _(_: Any) -> None:
@@ -262,26 +281,26 @@ class OperatorPanel:
         lease = self.console.lease_info(self.link.id)
         mine = lease.holder == self.who.name
         if lease.holder is None:
-            text = "No one holds control. **Take control** to command."
+            self.lease_md.set("No one holds control.", "<b>Take control</b> to command.")
         elif mine:
-            text = f"**You** ({self.who.name}) hold control."
+            self.lease_md.set(f"<b>You</b> ({escape(self.who.name)}) hold control.")
         else:
-            text = f"**{lease.holder}** holds control (via {lease.via}). Take control to take it over."
-        if self.lease_md.content != text:
-            self.lease_md.content = text
+            holder = f"<b>{escape(lease.holder)}</b> holds control (via {lease.via})."
+            self.lease_md.set(holder, "Take control to take it over.")
         self.take.visible = not mine
         self.take.label = "Take control" if lease.holder is None else "Take over control"
         self.release.visible = mine
         rec = self.console.recording_status(self.link.id, self.who)
         self.rec_button.label = "Stop recording" if rec.recording else "Start recording"
         if rec.recording:
-            rtext = f"recording **{rec.seconds or 0:.0f} s**, {rec.messages or 0} messages to `{rec.path}`"
+            n = rec.messages or 0
+            self.rec_md.set(
+                f"recording <b>{rec.seconds or 0:.0f} s</b>, {n} messages", f"to {escape(rec.path)}"
+            )
         elif rec.path:
-            rtext = f"last recording: `{rec.path}` ({rec.stopped_because})"
+            self.rec_md.set(f"last recording: {escape(rec.path)}", f"({escape(rec.stopped_because)})")
         else:
-            rtext = "Records everything the robot publishes and every command (MCAP)."
-        if self.rec_md.content != rtext:
-            self.rec_md.content = rtext
+            self.rec_md.set(REC_IDLE)
         if st is None:
             return
         for b in (self.enable, self.disable, self.mode, self.home, self.register_auto):
@@ -289,10 +308,11 @@ class OperatorPanel:
         self.register.disabled = not (mine and st.register_rcm_allowed)
         why = "" if st.register_rcm_allowed else st.register_rcm_reason
         if not mine:
-            why = "take control to register the RCM" + (f" ({why})" if why else "")
-        reason = f"*{why}*" if why else "ready: the tool tip becomes the RCM"
-        if self.register_md.content != reason:
-            self.register_md.content = reason
+            self.register_md.set("take control to register the RCM", f"<i>{escape(why)}</i>")
+        elif why:
+            self.register_md.set(f"<i>{escape(why)}</i>")
+        else:
+            self.register_md.set("ready: the tool tip becomes the RCM")
         self._sync_mode()
         self._sync_gain()
         pivoting = st.state == P.State.ENABLED and st.mode == P.Mode.PIVOT and mine
@@ -402,7 +422,7 @@ class ReplayPanel:
         duration = st.duration_s if st is not None else 1.0
         g = client.gui
         with g.add_folder("Replay", order=10):
-            self.md = g.add_markdown("")
+            self.md = FixedText(g, 2)
             self.play = g.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
             self.speed = g.add_slider("Speed", 0.1, 4.0, 0.1, st.speed if st is not None else 1.0)
             self.seek = g.add_slider("Time (s)", 0.0, max(duration, 0.1), 0.05, 0.0)
@@ -443,13 +463,12 @@ class ReplayPanel:
         st = self._status()
         if st is None or self._closed:
             return
-        text = (
-            f"**{st.file}**  \n{st.t_s:.1f} / {st.duration_s:.1f} s at x{st.speed:g}"
+        self.md.set(
+            f"<b>{escape(st.file)}</b>",
+            f"{st.t_s:.1f} / {st.duration_s:.1f} s at x{st.speed:g}"
             + (" · paused" if st.paused else "")
-            + (" · at the end" if st.at_end else "")
+            + (" · at the end" if st.at_end else ""),
         )
-        if self.md.content != text:
-            self.md.content = text
         self.play.label = "Play" if st.paused else "Pause"
         self._syncing = True
         try:

@@ -23,8 +23,11 @@ from pneuma.robot.model.forceps import R_TOOL_FORCEPS
 from pneuma.robot.model.rotations import quat_wxyz, rot_seq
 from pneuma.server.bridge import RobotLink
 from pneuma.server.console import pivot_params
+from pneuma.server.fixed_text import FixedText, escape
 from viser.extras import ViserUrdf
 
+STATUS_LINES = 4
+"""The shared status: robot, state and link, faults and last event, gain and RCM."""
 SCENE_HZ = 40.0
 """Scene updates per second: above the 30 Hz floor with margin for the host's stalls."""
 PLOT_HZ = 4.0
@@ -183,8 +186,8 @@ class RobotScene:
         self._force_text = ""
         # ---- shared GUI: status and plots (seen by operators and monitors alike)
         g = server.gui
-        self.status = g.add_markdown("**connecting...**", order=0)
-        self._status_text = ""
+        self.status = FixedText(g, STATUS_LINES, order=0)
+        self.status.set("<b>connecting...</b>")
         n = int(PLOT_WINDOW_S * PLOT_SAMPLE_HZ)
         self._t: deque[float] = deque(maxlen=n)
         self._series: dict[str, deque[float]] = {}
@@ -328,23 +331,26 @@ class RobotScene:
             self._sample(f)
 
     def _update_status(self, f: Frame) -> None:
+        """The shared status, four lines high whatever it says; the age of a stale link in whole
+        seconds (in tenths it changed the status at every frame)."""
         st = f.state
         age = self.link.age_s()
         if st is None:
-            text = "**robot not heard yet**"
+            self.status.set("<b>robot not heard yet</b>")
+            return
+        if self.link.fresh:
+            fresh = "live"
         else:
-            fresh = "live" if self.link.fresh else f"STALE ({age:.1f} s)" if age is not None else "offline"
-            faults = ", ".join(st.faults) if st.faults else "none"
-            text = (
-                f"**{self.link.id}** · {st.io} · {st.instrument.value}  \n"
-                f"state **{st.state.value}** · mode **{st.mode.value}** · link {fresh}  \n"
-                f"faults: {faults} · last event: {st.last_event or '-'}  \n"
-                f"haptic gain {st.haptic_gain:.2f} (limit {st.haptic_gain_max:.2f}) · "
-                f"RCM {'registered' if st.rcm_registered else 'not registered'}"
-            )
-        if text != self._status_text:
-            self.status.content = text
-            self._status_text = text
+            fresh = "offline" if age is None else f"STALE ({age:.0f} s)" if age >= 1.0 else "STALE (<1 s)"
+        faults = ", ".join(st.faults) if st.faults else "none"
+        e = escape
+        self.status.set(
+            f"<b>{e(self.link.id)}</b> · {e(st.io)} · {e(st.instrument.value)}",
+            f"state <b>{e(st.state.value)}</b> · mode <b>{e(st.mode.value)}</b> · link {fresh}",
+            f"faults: {e(faults)} · last event: {e(st.last_event or '-')}",
+            f"haptic gain {st.haptic_gain:.2f} (limit {st.haptic_gain_max:.2f}) · "
+            f"RCM {'registered' if st.rcm_registered else 'not registered'}",
+        )
 
     def _sample(self, f: Frame) -> None:
         self._t.append(time.monotonic() - self._t0)

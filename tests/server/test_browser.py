@@ -100,11 +100,13 @@ def status(page: Page) -> Locator:
 
 
 def open_view(ctx: BrowserContext, s: Stack, view: str, who: str) -> Page:
-    """Open a robot's page with ``who``'s token and wait until the viser client shows the robot."""
+    """Open a robot's page with ``who``'s token and wait until the viser client shows the robot and
+    the page's own panel (the console has counted the page by then)."""
     page = ctx.new_page()
     resp = page.goto(s.url(f"/robots/{ROBOT}/{view}?token={s.tokens[who]}"))
     assert resp is not None and resp.status == 200, None if resp is None else resp.status
     expect(status(page)).to_be_visible()
+    expect(page.get_by_text(re.compile(r"holds? control|Monitor view: watching only")).first).to_be_visible()
     return page
 
 
@@ -232,36 +234,33 @@ def audit(s: Stack) -> list[dict[str, Any]]:
 
 
 def click_to_robot(page: Page, s: Stack, button: Locator, verb: str, who: str = "alice") -> dict[str, Any]:
-    """Click ``button`` and return the console's audit entry for the ``verb`` it sent from the page.
-    On a loaded host a click has been seen, once in CI, never to reach the server (no audit entry,
-    nothing in the server's output): such a click is reported and made again, at most three times."""
-    lost: list[str] = []
-    for _ in range(3):
-        expect(button).to_be_enabled()
-        seen = {json.dumps(e, sort_keys=True) for e in audit(s)}
+    """Click ``button`` once and return the console's audit entry for the ``verb`` it sent from the
+    page. The panel's controls hold still while it refreshes (server/fixed_text.py), so one click,
+    with Playwright's own checks that the button is visible, stable and enabled, is one command."""
+    expect(button).to_be_enabled()
+    seen = {json.dumps(e, sort_keys=True) for e in audit(s)}
 
-        def new(seen: set[str] = seen) -> list[dict[str, Any]]:
-            return [
-                e
-                for e in audit(s)
-                if e["what"] == verb and e["via"] == "browser" and e["who"] == who
-                if json.dumps(e, sort_keys=True) not in seen
-            ]
+    def new() -> list[dict[str, Any]]:
+        return [
+            e
+            for e in audit(s)
+            if e["what"] == verb and e["via"] == "browser" and e["who"] == who
+            if json.dumps(e, sort_keys=True) not in seen
+        ]
 
-        button.click()
-        try:
-            return dict(eventually(new, f"the {verb} click reaches the server", CLICK_S)[-1])
-        except AssertionError as exc:
-            lost.append(f"{exc}; {page_report(page, s, button)}")
-            print(f"lost click: {lost[-1]}")
-    raise AssertionError(f"three {verb} clicks never reached the server: {lost}")
+    button.click()
+    return dict(
+        eventually(
+            new, lambda: f"the {verb} click reaches the server; {page_report(page, s, button)}", CLICK_S
+        )[-1]
+    )
 
 
 def test_register_rcm_from_the_page(context: BrowserContext, clean: Stack) -> None:
     s = clean
     page = open_view(context, s, "operator", "alice")
     log_notifications(page)
-    register = page.get_by_role("button", name="Register RCM")
+    register = page.get_by_role("button", name="Register RCM", exact=True)
     expect(register).to_be_disabled()
     take_control(page, s)
     enabled = click_to_robot(page, s, page.get_by_role("button", name="Enable"), "enable")
