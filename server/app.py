@@ -10,7 +10,7 @@ Routes
                                        to the page by a 303 to the same path; on the same path, its
                                        WebSocket, proxied to the robot's viser server on loopback with
                                        viser's subprotocol forwarded; under it, the keys' ``estop`` and
-                                       ``nudge`` (keys.js) and ``rate`` (gamepad.js), with the page's cookie
+                                       ``nudge`` (keys.js), ``rate``, ``grip`` (gamepad.js), with its cookie
 ``/api/...``                           the HTTP API (OpenAPI at ``/openapi.json``), ``Authorization: Bearer``
                                        only; its state stream also takes ``?token=`` (a browser's WebSocket
                                        cannot set headers)
@@ -384,6 +384,11 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
     def page_rate(request: Request, robot_id: str, view: str, body: P.PivotRate) -> P.RobotStateView:
         who = page_caller(request, robot_id, view)
         return console.rate_pivot(who, robot_id, body, "browser")
+
+    @app.post("/robots/{robot_id}/{view}/grip", include_in_schema=False)
+    def page_grip(request: Request, robot_id: str, view: str, body: P.GripCmd) -> P.CommandResult:
+        who = page_caller(request, robot_id, view)
+        return console.command(who, robot_id, "grip", body.model_dump(), "browser")
 
     @app.websocket("/robots/{robot_id}/{view}")
     async def page_socket(ws: WebSocket, robot_id: str, view: str) -> None:

@@ -48,9 +48,9 @@ def gamepad_mapping_md() -> str:
     yaw, _, depth, _ = pivot_rate_limits()
     return (
         "Hold **LB** (the deadman), then: left stick x **yaw**, y **pitch**; right stick y **depth**, "
-        f"x **roll**. Full stick: {math.degrees(yaw):.0f} deg/s, {1e3 * depth:.0f} mm/s (the robot's "
-        "limits) times the speed share set bottom left. Released LB, a hidden or unfocused page or no "
-        "lease: the setpoint holds. Triggers are not mapped (grip: the slider below)."
+        f"x **roll**; **RT** the grip closure. Full stick: {math.degrees(yaw):.0f} deg/s, "
+        f"{1e3 * depth:.0f} mm/s (the robot's limits) times the speed share set bottom left. Released "
+        "LB, a hidden or unfocused page or no lease: the setpoint holds."
     )
 
 

@@ -1,6 +1,7 @@
 """The operator page's gamepad (web/static/gamepad.js) in a real headless Chromium, with a pad the test
 puts in the page: ``navigator.getGamepads`` answers a standard-mapping pad whose sticks and buttons the
-test sets. The pivot target read back is the one the console streams (``console_target``)."""
+test sets. The pivot target read back is the one the console streams (``console_target``), what the
+page sent is the console's audit."""
 
 from __future__ import annotations
 
@@ -68,6 +69,12 @@ def last_sent(s: Stack) -> str:
     """When the page's last pivot target reached the console (the audit's newest browser pivot)."""
     tail = s.call("GET", "/api/audit?n=100", who="carol").body
     return max((e["time"] for e in tail if e["what"] == "pivot" and e["via"] == "browser"), default="")
+
+
+def grips(s: Stack) -> list[float]:
+    """The grip closures the page sent, newest last."""
+    tail = s.call("GET", "/api/audit?n=100", who="carol").body
+    return [e["payload"]["closure"] for e in tail if e["what"] == "grip" and e["via"] == "browser"]
 
 
 def pivot_ready(s: Stack) -> None:
@@ -139,6 +146,8 @@ def test_the_deadman_gates_the_sticks(context: BrowserContext, clean: Stack) -> 
     holds(s, "stick right without the deadman", lambda: set_pad(page, deadman=False, axes=(1.0, 0, 0, 0)))
 
     drives_yaw(page, s, 1.0)
+    page.evaluate("() => { window.pneumaPad.buttons[7] = {pressed: true, touched: true, value: 0.8}; }")
+    eventually(lambda: 0.8 in grips(s), lambda: f"RT at 0.8 grips: {grips(s)}", 20.0)
     holds(s, "deadman released", lambda: set_pad(page, deadman=False, axes=(1.0, 0, 0, 0)))
     assert "deadman released" in page.locator("#pneuma-gamepad-state").inner_text()
 

@@ -1,8 +1,10 @@
 // Gamepad rate control on the operator view (W3C Gamepad API, standard mapping). Nothing moves unless
 // the deadman (LB, standard button 4) is held: then the left stick drives the yaw (x) and pitch (y)
 // rates, the right stick the depth (y) and roll (x) rates, each past a dead band and scaled to a share
-// of the robot's pivot speed limits (the boot JSON's pivot_rate_max, the robot's own). Every 20 ms it
-// posts {rate, dt_s} to the page's own route (its path + /rate), which its HttpOnly cookie reaches.
+// of the robot's pivot speed limits (the boot JSON's pivot_rate_max, the robot's own), and the right
+// trigger (RT, standard button 7) sets the grip closure as far as it is pulled. Every 20 ms it posts
+// {rate, dt_s} to the page's own route (its path + /rate; a changed grip to /grip), which its HttpOnly
+// cookie reaches.
 // A released deadman, a disconnected pad, a hidden or blurred tab, or a refused post (no lease, not in
 // pivot mode) stops it: nothing is sent, the setpoint holds where it is, and driving again needs the
 // deadman released and pressed anew. A 3D mouse that Chromium lists as a gamepad drives it the same way.
@@ -14,6 +16,8 @@
   const base = window.location.pathname.replace(/\/+$/, "");
   const POLL_MS = 20;
   const DEADMAN = 4; // standard mapping: LB
+  const GRIP = 7; // RT
+  const GRIP_STEP = 0.02; // a closure change smaller than this is not sent
   const DT_MAX_S = boot.rate_dt_max_s || 0.1;
   const max = boot.pivot_rate_max;
   const stored = (k, d) => {
@@ -22,6 +26,7 @@
   };
   const settings = { scale: stored("pad_scale", 0.5), deadband: stored("pad_deadband", 0.1) };
   const state = { armed: false, held: true, inflight: false, lastS: 0, why: "no gamepad", sent: 0 };
+  const grip = { last: 0, inflight: false };
   let blurred = false;
   window.addEventListener("blur", () => {
     blurred = true;
@@ -43,6 +48,34 @@
     return null;
   }
 
+  function trigger(p) {
+    const b = p.buttons[GRIP];
+    return b ? Math.min(1, Math.max(0, b.value || 0)) : 0;
+  }
+
+  function post(path, body) {
+    return fetch(base + path, {
+      method: "POST",
+      headers: { "Content-Type": "application/json" },
+      credentials: "same-origin",
+      body: JSON.stringify(body),
+    }).then((r) => {
+      if (!r.ok) r.json().then((j) => stop("refused: " + j.detail), () => stop("refused " + r.status));
+      return r.ok;
+    });
+  }
+
+  function sendGrip(closure) {
+    if (grip.inflight || Math.abs(closure - grip.last) < GRIP_STEP) return;
+    grip.inflight = true;
+    grip.last = closure;
+    post("/grip", { closure })
+      .catch((e) => stop("not sent: " + e))
+      .finally(() => {
+        grip.inflight = false;
+      });
+  }
+
   function stop(why) {
     state.armed = false;
     state.why = why;
@@ -61,7 +94,9 @@
       state.armed = true;
       state.lastS = now - POLL_MS / 1000;
       state.why = "driving";
+      grip.last = trigger(p); // pressing the deadman sends nothing by itself
     }
+    if (state.armed) sendGrip(trigger(p));
     if (!state.armed || state.inflight) return;
     const k = settings.scale;
     const ax = p.axes;
@@ -77,15 +112,9 @@
     if (!Object.values(body).some((v) => v !== 0)) return; // sticks at rest: the setpoint holds
     body.dt_s = dt;
     state.inflight = true;
-    fetch(base + "/rate", {
-      method: "POST",
-      headers: { "Content-Type": "application/json" },
-      credentials: "same-origin",
-      body: JSON.stringify(body),
-    })
-      .then((r) => {
-        if (r.ok) state.sent += 1;
-        else r.json().then((j) => stop("refused: " + j.detail), () => stop("refused " + r.status));
+    post("/rate", body)
+      .then((ok) => {
+        if (ok) state.sent += 1;
       })
       .catch((e) => stop("not sent: " + e))
       .finally(() => {
