@@ -134,6 +134,11 @@ class PivotServo:
         self.target_v = np.zeros(4)
         self._left_s = 0.0
 
+    @property
+    def solves_next(self) -> bool:
+        """The next :meth:`step` solves the inverse kinematics (one tick in ``IK_EVERY_TICKS``)."""
+        return self._phase == IK_EVERY_TICKS - 1
+
     def guard(self, rcm_error_m: float) -> str:
         """The constraint first: with the shaft measured ``rcm_error_m`` from the RCM (seed 002 2.3:
         it must pass through it), past ``rcm_slow_error_m`` the setpoint's rate limits shrink,

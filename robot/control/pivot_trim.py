@@ -16,6 +16,9 @@ from numpy.typing import NDArray
 from pneuma.robot.model.params import NOMINAL, RobotParams
 
 F64 = NDArray[np.float64]
+LEARN_EVERY_TICKS = 5
+"""The trim integrates every 5th tick (200 Hz, 5 ticks' worth): its 0.5 s time constant needs no
+more, and the loop spends 8 us a tick on it otherwise."""
 
 
 class PivotTrim:
@@ -23,7 +26,8 @@ class PivotTrim:
 
     def __init__(self, params: RobotParams = NOMINAL, dt_s: float = 1e-3) -> None:
         g = params.gains.arm
-        self._k_dt = np.asarray(g.pivot_trim_rate_per_s, dtype=float) * float(dt_s)
+        self._k_dt = np.asarray(g.pivot_trim_rate_per_s, dtype=float) * float(dt_s) * LEARN_EVERY_TICKS
+        self._tick = 0
         self._max_rad = float(g.pivot_trim_max_rad)
         self.trim_rad = np.zeros(6)
         self._active = False
@@ -47,7 +51,8 @@ class PivotTrim:
         as it is: the robot learns it only while the pivot setpoint moves, so that an arm held still
         on a sensor that froze (its reading no longer the joint's) is not pushed off by it."""
         self._active = True
-        if learning:
+        self._tick = (self._tick + 1) % LEARN_EVERY_TICKS
+        if learning and not self._tick:
             step = self.trim_rad + self._k_dt * (q_ref_rad - q_rad)
             self.trim_rad = np.minimum(np.maximum(step, -self._max_rad), self._max_rad)
         return q_ref_rad + self.trim_rad

@@ -295,10 +295,11 @@ class SupervisorBase:
         if enabled and self.mode == Mode.HAND_GUIDE:
             return np.array(f.arm_encoder_rad, dtype=float), True
         if enabled and self.mode == Mode.PIVOT and self.pivot is not None:
-            p_tip, R_tip = tip_pose(self.q, self.p.arm)
-            held = self.pivot.guard(pv.rcm_error_m(self.pivot.rcm, p_tip, R_tip))
-            if held:
-                self._event("rcm_error", held)
+            if self.pivot.solves_next:  # the guard at the inverse kinematics' 200 Hz
+                p_tip, R_tip = tip_pose(self.q, self.p.arm)
+                held = self.pivot.guard(pv.rcm_error_m(self.pivot.rcm, p_tip, R_tip))
+                if held:
+                    self._event("rcm_error", held)
             self.arm.follow(self.pivot.step())
             refused = self.pivot.refused
             if refused is not None:
