@@ -6,12 +6,13 @@ page sent is the console's audit."""
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections.abc import Callable
 
 import pytest
 from conftest import ROBOT, Stack
-from playwright.sync_api import BrowserContext, Page
+from playwright.sync_api import BrowserContext, Page, expect
 from pneuma.server.console import pivot_rate_limits
 from test_browser import API, eventually, open_view
 from test_browser import browser as browser  # the module's browser fixture, shared
@@ -142,6 +143,8 @@ def test_the_deadman_gates_the_sticks(context: BrowserContext, clean: Stack) -> 
     context.add_init_script(FAKE_PAD_JS)
     page = open_view(context, s, "operator", "alice")  # first: its loading takes the host's cores
     page.wait_for_function("() => window.PNEUMA_PAD !== undefined")
+    mapping = page.get_by_text(re.compile(r"Hold\s+LB\s+\(the deadman\)"))
+    expect(mapping).to_contain_text(f"{math.degrees(pivot_rate_limits()[0]):.0f} deg/s")
     pivot_ready(s)
     holds(s, "stick right without the deadman", lambda: set_pad(page, deadman=False, axes=(1.0, 0, 0, 0)))
 
@@ -166,8 +169,11 @@ def test_the_deadman_gates_the_sticks(context: BrowserContext, clean: Stack) -> 
     drives_yaw(page, s, -1.0)
     holds(s, "pad disconnected", lambda: page.evaluate("() => { window.pneumaPad.connected = false; }"), 1.0)
 
-    page.evaluate("() => { window.pneumaPad.connected = true; }")
+    page.evaluate("() => { window.pneumaPad.connected = true; }")  # deadman held: not a fresh press
+    holds(s, "pad back with the deadman held", hold_s=1.0)
+    set_pad(page, deadman=False)
     pivoting(s)
+    page.wait_for_function("() => window.PNEUMA_PAD.state.why === 'deadman released'")
     assert s.call("POST", f"{API}/lease", {"takeover": True}, who="bob").status == 200
     press(page, (1.0, 0, 0, 0))
     page.wait_for_function("() => window.PNEUMA_PAD.state.why.startsWith('refused')")

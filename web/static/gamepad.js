@@ -85,8 +85,9 @@
     const now = performance.now() / 1000;
     const p = pad();
     const held = !!(p && p.buttons[DEADMAN] && p.buttons[DEADMAN].pressed);
-    const pressed = held && !state.held; // a fresh press (held at load is not one)
-    state.held = held;
+    // a fresh press: held at load, or by a pad that comes back, is not one
+    const pressed = held && !state.held;
+    state.held = p ? held : true;
     if (!p) return stop("no gamepad");
     if (document.visibilityState !== "visible" || blurred) return stop("page hidden or not focused");
     if (!held) return stop("deadman released");
@@ -141,7 +142,7 @@
     line.id = "pneuma-gamepad-state";
     box.appendChild(line);
     for (const [key, label, lo, hi, step] of [
-      ["scale", "speed (share of limit)", 0.05, 1, 0.05],
+      ["scale", "speed (x limit)", 0.05, 1, 0.05],
       ["deadband", "dead band", 0, 0.5, 0.01],
     ]) {
       const row = document.createElement("label");
