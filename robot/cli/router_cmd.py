@@ -36,6 +36,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="mutual TLS and access control: ca.pem, router.pem and router.key from DIR (pneuma certs), "
         "the ACL for every role with a certificate there",
     )
+    p.add_argument(
+        "--connect",
+        action="append",
+        metavar="ENDPOINT",
+        help="a remote site's router: join the site's router at ENDPOINT (repeatable); with --certs it "
+        "shows the monitor certificate (read-only at the site) and has no access control of its own",
+    )
+    p.add_argument(
+        "--downsample-on",
+        action="append",
+        metavar="IFACE",
+        help="cut what leaves by this network interface (the slow link to a remote site) to the rates of "
+        "robot/node/config.py's REMOTE_RATES_HZ (repeatable; the other interfaces untouched)",
+    )
     p.add_argument("--print-acl", action="store_true", help="print the access-control section and exit")
 
 
@@ -50,26 +64,36 @@ def run(args: argparse.Namespace) -> int:
     listen = args.listen or [DEFAULT_LISTEN]
     tls = rules = None
     roles: list[str] = []
+    remote = bool(args.connect)
     if args.certs is not None:
         try:
-            tls = role_files(args.certs, "router")
+            tls = role_files(args.certs, "monitor" if remote else "router")
         except CertError as exc:
             raise ParameterError(str(exc)) from None
         roles = [r for r in roles_in(args.certs) if r != "router"]
         if not roles:
             raise ParameterError(f"--certs {args.certs}: no role besides the router has a certificate")
-        rules = A.for_roles(roles)
+        rules = None if remote else A.for_roles(roles)
     if args.print_acl:
         print(json.dumps(rules, indent=2))
         return 0
     try:
-        conf = router_config(listen, tls, rules)
+        conf = router_config(listen, tls, rules, args.connect, args.downsample_on)
         session = zenoh.open(conf)
     except (zenoh.ZError, ValueError) as exc:
         raise ParameterError(f"cannot start the router on {', '.join(listen)}: {exc}") from None
     engine = "zenohd binary not used" if shutil.which("zenohd") else "no zenohd binary here"
     where = ", ".join(json.loads(conf.get_json("listen/endpoints")))
-    access = "off (no --certs: anyone who reaches it may do anything)" if rules is None else ", ".join(roles)
+    if remote:
+        joined = ", ".join(json.loads(conf.get_json("connect/endpoints")))
+        cert = "as monitor: read-only there" if tls is not None else "no certificate"
+        access = f"none of its own (a remote site's router, joined to {joined}, {cert})"
+    elif rules is None:
+        access = "off (no --certs: anyone who reaches it may do anything)"
+    else:
+        access = ", ".join(roles)
+    if args.downsample_on:
+        access += f"; downsampling out of {', '.join(args.downsample_on)}"
     stop = stop_on_signals()
     print(
         f"pneuma router: ready (a router-mode session of Zenoh's Python binding, {engine}; "

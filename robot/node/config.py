@@ -10,6 +10,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import zenoh
+from pneuma.robot import protocol as P  # noqa: N812
+from pneuma.robot.node.publisher import STREAMS
+from pneuma.robot.protocol import keys as K  # noqa: N812
 
 if TYPE_CHECKING:
     from pneuma.robot.node.certs import RoleFiles
@@ -21,6 +24,15 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 TX_QUEUE_BATCHES = 16
 """Measured: at 10 keys x 1 kHz on a loaded 2-core host, 2 batches lost 56-2352 messages in 6 of 9
 runs, 16 lost none in 8 of 8."""
+
+ROUTED_LEASE_MS = 500
+"""The Zenoh link lease of a router and its clients (Zenoh's default 10 s; keep-alives at a quarter
+of it): a router drops a client silent this long, and with it the client's liveliness tokens, so the
+console sees a robot whose link is cut gone within 1 s (issue 14; measured in
+``tests/robot/node/test_netns_faults.py``). Longer than the 200 ms stalls a link may have."""
+RECONNECT_PERIOD_MS = (250, 1000)
+"""A client's reconnection attempts to its router: first after 250 ms, then doubling up to 1 s
+(Zenoh's default 1-4 s), so a robot is back on the console within 5 s of its link's return."""
 
 
 def robot_config(
@@ -65,17 +77,59 @@ def client_config(
 
 
 def router_config(
-    listen: list[str], tls: RoleFiles | None = None, acl: dict[str, Any] | None = None
+    listen: list[str],
+    tls: RoleFiles | None = None,
+    acl: dict[str, Any] | None = None,
+    connect: list[str] | None = None,
+    downsample_on: list[str] | None = None,
 ) -> zenoh.Config:
     """``pneuma router``: a Zenoh router listening on ``listen`` (``tls/`` with ``tls``, clients
-    required to show a certificate of the same CA), with ``acl`` as its ``access_control``."""
+    required to show a certificate of the same CA), with ``acl`` as its ``access_control``;
+    joined to the routers at ``connect`` (a remote site's router to its site's); with
+    ``downsample_on``, what it sends out of those network interfaces is cut to
+    :data:`REMOTE_RATES_HZ` (:func:`downsampling`)."""
     conf = _base("router", tls)
     conf.insert_json5("listen/endpoints", _list([_link(e, tls) for e in listen]))
-    conf.insert_json5("connect/endpoints", "[]")
+    conf.insert_json5("connect/endpoints", _list([_link(e, tls) for e in connect or []]))
+    if downsample_on:
+        conf.insert_json5("downsampling", json.dumps(downsampling(downsample_on)))
     conf.insert_json5("transport/link/tx/queue/size/data", str(TX_QUEUE_BATCHES))
+    conf.insert_json5("transport/link/tx/lease", str(ROUTED_LEASE_MS))
     if acl is not None:
         conf.insert_json5("access_control", json.dumps(acl))
     return conf
+
+
+REMOTE_RATES_HZ: dict[str, float] = {
+    **dict.fromkeys((s for s in STREAMS if s != P.SIM_TRUTH), 10.0),
+    P.SIM_TRUTH: 2.0,
+    P.PRESSURES: 2.0,
+    P.RCM_MEASURED_CP: 2.0,
+    P.TIMING: 2.0,
+}
+"""Highest rate (Hz) of each state key a router sends out of a slow interface (``pneuma router
+--downsample-on IFACE``), to monitors at a remote site: the 150 Hz streams at 10 Hz (a monitor's
+plots and 3-D view), the simulation's truth, pressures, RCM and loop timing at 2 Hz. Not named, so
+never cut: ``operating_state`` (20 Hz, its state, mode and lease), ``events``, ``command_log``,
+``info``. Measured: at these rates two robots' monitoring is about 0.12 Mbit/s where the full
+streams need about 3 Mbit/s a robot (``tests/robot/node/test_netns_remote_site.py``)."""
+
+
+def downsampling(interfaces: list[str]) -> list[dict[str, Any]]:
+    """Zenoh's ``downsampling`` section (DEFAULT_CONFIG.json5, 1.x): puts leaving by ``interfaces``
+    at :data:`REMOTE_RATES_HZ`; the other interfaces (the robots' own LAN) untouched."""
+    if not interfaces or any(not i or "/" in i for i in interfaces):
+        raise ValueError(f"downsampling interfaces {interfaces!r}: give network interface names, e.g. eth1")
+    rules = [{"key_expr": f"{K.PREFIX}/*/{suffix}", "freq": hz} for suffix, hz in REMOTE_RATES_HZ.items()]
+    return [
+        {
+            "id": "remote_site",
+            "interfaces": list(interfaces),
+            "flows": ["egress"],
+            "messages": ["put"],
+            "rules": rules,
+        }
+    ]
 
 
 def tls_link(endpoint: str) -> str:
@@ -117,4 +171,9 @@ def _joined(connect: list[str], tls: RoleFiles | None, mode: str) -> zenoh.Confi
     conf = _base(mode, tls)
     conf.insert_json5("connect/endpoints", _list([_link(e, tls) for e in connect]))
     conf.insert_json5("listen/endpoints", "[]")
+    if mode == "client":  # a router's client: a short lease, quick reconnection
+        conf.insert_json5("transport/link/tx/lease", str(ROUTED_LEASE_MS))
+        first_ms, max_ms = RECONNECT_PERIOD_MS
+        retry = {"period_init_ms": first_ms, "period_max_ms": max_ms, "period_increase_factor": 2}
+        conf.insert_json5("connect/retry", json.dumps(retry))
     return conf
