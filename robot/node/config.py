@@ -111,8 +111,9 @@ REMOTE_RATES_HZ: dict[str, float] = {
 --downsample-on IFACE``), to monitors at a remote site: the 150 Hz streams at 10 Hz (a monitor's
 plots and 3-D view), the simulation's truth, pressures, RCM and loop timing at 2 Hz. Not named, so
 never cut: ``operating_state`` (20 Hz, its state, mode and lease), ``events``, ``command_log``,
-``info``. Measured: at these rates two robots' monitoring is about 0.12 Mbit/s where the full
-streams need about 3 Mbit/s a robot (``tests/robot/node/test_netns_remote_site.py``)."""
+``info``. Measured: one robot's monitoring at these rates is 0.21-0.25 Mbit/s on the slow link;
+at full rate a 1 Mbit/s link carries a third of it, ever later (``tests/robot/node/test_netns_faults.py``,
+docs/network.md)."""
 
 
 def downsampling(interfaces: list[str]) -> list[dict[str, Any]]:

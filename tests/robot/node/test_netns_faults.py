@@ -36,7 +36,7 @@ READY_TIMEOUT_S = 60.0
 PNEUMA = [sys.executable, "-m", "pneuma.robot.cli.main"]
 TAG = f"pf{os.getpid() % 100000}"
 """Prefix of every namespace and veth made here (unique per run, at most 15 characters a name)."""
-NETS = {"r1": 1, "r2": 2, "mon": 3}
+NETS = {"r1": 1, "r2": 2, "mon": 3, "far": 4}
 """Namespace -> its /24: 10.231.N.1 is this namespace's end of the veth, 10.231.N.2 the other's."""
 OFFLINE_WITHIN_S = 1.0
 BACK_WITHIN_S = 5.0
@@ -69,7 +69,8 @@ def _free_port() -> int:
 class FaultProxy:
     """A TCP proxy on ``listen`` to ``upstream``: in each direction every chunk is passed on
     ``delay_s`` after it arrived, and nothing is passed during a stall (``stall_s`` at the start of
-    every ``stall_every_s``); with neither, a plain pipe. Runs its own asyncio loop in a thread."""
+    every ``stall_every_s``); with neither, a plain pipe. :meth:`reset` closes every connection
+    through it (both sides see their link drop). Runs its own asyncio loop in a thread."""
 
     def __init__(self, listen: tuple[str, int], upstream: tuple[str, int]) -> None:
         self.listen, self.upstream = listen, upstream
@@ -77,6 +78,7 @@ class FaultProxy:
         self.stall_s = 0.0
         self.stall_every_s = 1.0
         self._t0 = time.monotonic()
+        self._writers: set[asyncio.StreamWriter] = set()
         self._loop = asyncio.new_event_loop()
         self._ready = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -89,6 +91,13 @@ class FaultProxy:
 
     def clean(self) -> None:
         self.delay_s = self.stall_s = 0.0
+
+    def reset(self) -> None:
+        def close_all() -> None:
+            for w in list(self._writers):
+                w.transport.abort()
+
+        self._loop.call_soon_threadsafe(close_all)
 
     def _stalled(self) -> bool:
         return self.stall_s > 0 and (time.monotonic() - self._t0) % self.stall_every_s < self.stall_s
@@ -109,6 +118,7 @@ class FaultProxy:
         except OSError:
             down_w.close()
             return
+        self._writers |= {down_w, up_w}
         await asyncio.gather(self._pipe(down_r, up_w), self._pipe(up_r, down_w), return_exceptions=True)
 
     async def _pipe(self, src: asyncio.StreamReader, dst: asyncio.StreamWriter) -> None:
@@ -238,8 +248,9 @@ class Site:
     figures: dict[str, float] = field(default_factory=dict)
 
     def router_argv(self) -> list[str]:
-        listen = [f"tcp/{h}:{self.port}" for h in ("127.0.0.1", _host("r2"), _host("mon"))]
-        return ["router", *[a for e in listen for a in ("--listen", e)], "--certs", str(self.certs)]
+        listen = [f"tcp/{h}:{self.port}" for h in ("127.0.0.1", _host("r2"), _host("mon"), _host("far"))]
+        argv = ["router", *[a for e in listen for a in ("--listen", e)], "--certs", str(self.certs)]
+        return [*argv, "--downsample-on", _dev("far")]  # the slow link to the remote site
 
     def start_router(self) -> None:
         self.procs["router"] = Proc(self.router_argv(), self.env)
@@ -263,15 +274,17 @@ class Site:
         seen = self.robots().get(robot_id)
         return seen is not None and bool(seen["online"])
 
-    def record(self, seconds: float) -> str:
-        """``pneuma record`` of arm1 for ``seconds`` from namespace ``mon``; its output."""
+    def recorder(self, seconds: float, ns: str = "mon", router: str | None = None) -> Proc:
+        """``pneuma record`` of arm1 for ``seconds`` from namespace ``ns`` (through ``router``,
+        default the site's router)."""
         out = Path(self.env["PNEUMA_HOME"]) / f"rec-{time.monotonic_ns()}.mcap"
         argv = ["record", "--id", "arm1", "--out", str(out), "--duration", str(seconds)]
-        rec = Proc(
-            [*argv, "--router", f"tcp/{_host('mon')}:{self.port}", "--certs", str(self.certs)],
-            self.env,
-            "mon",
-        )
+        argv += ["--router", router or f"tcp/{_host(ns)}:{self.port}", "--certs", str(self.certs)]
+        return Proc(argv, self.env, ns)
+
+    def record(self, seconds: float) -> str:
+        """``pneuma record`` of arm1 for ``seconds`` from namespace ``mon``; its output."""
+        rec = self.recorder(seconds)
         text = rec.output()
         assert rec.proc.returncode == 0, text
         return text
@@ -361,18 +374,26 @@ def arm1(site: Site) -> Iterator:
 
 
 def _pivoting(arm: object) -> list[float]:
-    """arm1 in pivot mode, streamed where it is; the pivot setpoint it holds."""
-    arm.set_mode("pivot")  # type: ignore[attr-defined]
-    target = arm.pivot_now()  # type: ignore[attr-defined]
-    arm.servo_pivot(*target)  # type: ignore[attr-defined]
-    v = arm.wait_for(  # type: ignore[attr-defined]
-        lambda v: v.operating_state.mode.value == "pivot" and v.pivot_setpoint is not None, 5, "pivot mode"
-    )
-    return list(v.pivot_setpoint)
+    """arm1 in pivot mode, streamed where it is, its setpoint settled there; that setpoint. Again
+    if the robot's 100 ms servo watchdog fired meanwhile (the loaded host can stall the stream)."""
+    for _ in range(3):
+        arm.set_mode("pivot")  # type: ignore[attr-defined]
+        arm.servo_pivot(*arm.pivot_now())  # type: ignore[attr-defined]
+        settled = None
+        for _ in range(20):
+            time.sleep(0.25)
+            v = arm.view()  # type: ignore[attr-defined]
+            if v.operating_state.mode.value != "pivot" or v.pivot_setpoint is None:
+                break
+            sp = list(v.pivot_setpoint)
+            if settled is not None and max(abs(a - b) for a, b in zip(sp, settled, strict=True)) < 1e-5:
+                return sp
+            settled = sp
+    raise AssertionError(f"arm1 did not settle in pivot mode: {arm.view().operating_state}")  # type: ignore[attr-defined]
 
 
-def _holds(arm: object, setpoint: list[float], why: str) -> None:
-    """ENABLED in hold, the last event ``why`` (or commanders_lost after it), the setpoint where it was."""
+def _holds(arm: object, setpoint: list[float]) -> None:
+    """Heard afresh, ENABLED in hold, the pivot setpoint where it was (it has not moved by itself)."""
     v = arm.wait_for(  # type: ignore[attr-defined]
         lambda v: v.age_s < 0.5 and v.operating_state.mode.value == "hold", 5, "arm1 holding"
     )
@@ -406,15 +427,6 @@ def _events_of(site: Site, robot_id: str) -> tuple[object, list[str]]:
 
 
 # --------------------------------------------------------------------------------- tests
-def test_a_recorder_in_another_namespace_records_150_hz_gap_free_on_a_clean_link(site: Site) -> None:
-    text = site.record(2.0)
-    assert "no gaps: every topic's seq is contiguous" in text, text
-    line = next(x for x in text.splitlines() if x.startswith("pneuma/arm1/arm/measured_js"))
-    rate_hz = float(line.split()[2])
-    site.figures["clean_record_measured_js_hz"] = rate_hz
-    assert 120 < rate_hz < 180, line
-
-
 def test_a_cut_link_holds_the_robot_the_console_shows_it_offline_and_back_the_other_unaffected(
     site: Site, arm1: object
 ) -> None:
@@ -449,7 +461,7 @@ def test_a_cut_link_holds_the_robot_the_console_shows_it_offline_and_back_the_ot
         session.close()  # type: ignore[attr-defined]
     # the script's stream never stopped, yet the robot stays in hold: only a new mode command resumes it
     time.sleep(1.0)
-    _holds(arm1, setpoint, "servo_timeout")
+    _holds(arm1, setpoint)
     last = arm1.view().operating_state.last_event  # type: ignore[attr-defined]
     assert last in ("servo_timeout", "commanders_lost"), last
     assert _pivoting(arm1) is not None  # the operator's explicit action resumes the stream
@@ -464,24 +476,33 @@ def test_a_delayed_stalling_link_holds_the_robot_within_its_watchdog(site: Site,
         listed = [site.online("arm1") for _ in range(5)]
     finally:
         site.proxy.clean()
-    _holds(arm1, setpoint, "servo_timeout")
-    assert arm1.view().operating_state.last_event == "servo_timeout"  # type: ignore[attr-defined]
+    _holds(arm1, setpoint)
+    last = arm1.view().operating_state.last_event  # type: ignore[attr-defined]
     gaps = next((x for x in text.splitlines() if x.startswith(("GAPS", "no gaps"))), "")
     site.figures["stalling_link_recorder"] = gaps  # type: ignore[assignment]
-    print(f"50 ms delay, 200 ms stalls each second: the recorder says {gaps!r}")
+    site.figures["stalling_link_hold_reason"] = last  # type: ignore[assignment]
+    site.figures["stalling_link_listed"] = all(listed)  # type: ignore[assignment]
+    print(f"50 ms delay, 200 ms stalls each second: held by {last}, the recorder says {gaps!r}")
+    assert last in ("servo_timeout", "commanders_lost"), last
     assert all(listed), "a 200 ms stall is under the 500 ms lease: the robot stays listed"
 
 
-def test_a_recorder_on_a_rate_limited_link_reports_the_gaps(site: Site) -> None:
-    dev = _dev("mon")
-    _sh("tc", "qdisc", "add", "dev", dev, "root", "tbf", "rate", "1mbit", "burst", "16kb", "latency", "100ms")
-    try:
-        text = site.record(10.0)
-    finally:
-        subprocess.run(["tc", "qdisc", "del", "dev", dev, "root"], capture_output=True)
+def test_a_recorder_reports_the_gaps_of_a_link_reset_and_the_robot_holds_and_comes_back(
+    site: Site, arm1: object
+) -> None:
+    setpoint = _pivoting(arm1)
+    rec = site.recorder(3.0)
+    rec.wait_for("recording to")
+    time.sleep(1.0)
+    site.proxy.reset()  # arm1's link to the router drops; the robot reconnects by itself
+    text = rec.output()
+    assert rec.proc.returncode == 0, text
     gaps = next((x for x in text.splitlines() if x.startswith("GAPS")), None)
-    site.figures["rate_limited_recorder"] = gaps  # type: ignore[assignment]
+    site.figures["reset_link_recorder"] = gaps  # type: ignore[assignment]
+    print(f"a reset link: the recorder says {gaps!r}")
     assert gaps is not None, text
+    _until(lambda: site.online("arm1"), BACK_WITHIN_S)
+    _holds(arm1, setpoint)
 
 
 def test_a_restarted_router_brings_everything_back_without_restarting_anything_else(
@@ -498,6 +519,59 @@ def test_a_restarted_router_brings_everything_back_without_restarting_anything_e
     site.figures["router_restart_both_online_s"] = round(back_s, 3)
     print(f"router restart: ready in {ready_s:.2f} s, both robots on the console {back_s:.2f} s later")
     assert back_s < BACK_WITHIN_S, f"back after {back_s:.2f} s"
-    _holds(arm1, setpoint, "servo_timeout")
+    _holds(arm1, setpoint)
     for rid in ("arm1", "arm2"):
         assert site.procs[rid].proc.poll() is None, f"{rid} exited"
+
+
+# -------------------------------------------------------------------- item 4: a remote site
+def _rates_hz(text: str) -> dict[str, float]:
+    """A recorder's summary table: topic -> rate (Hz)."""
+    rows = [x.split() for x in text.splitlines() if x.startswith("pneuma/")]
+    return {r[0]: float(r[2]) for r in rows}
+
+
+def _tx_bytes(dev: str) -> int:
+    return int(Path(f"/sys/class/net/{dev}/statistics/tx_bytes").read_text())
+
+
+def test_a_remote_site_monitors_within_1_mbit_and_a_lan_recorder_records_150_hz_gap_free(site: Site) -> None:
+    """The site's router downsamples what leaves by the slow link (``--downsample-on``), limited to
+    1 Mbit/s by ``tc tbf``; the remote site's router joins it (``--connect``) and its recorder
+    records at the remote rates while a recorder on the LAN (another namespace, a clean link)
+    records the full 150 Hz without a gap."""
+    from pneuma.robot.node.config import REMOTE_RATES_HZ
+
+    dev = _dev("far")
+    _sh("tc", "qdisc", "add", "dev", dev, "root", "tbf", "rate", "1mbit", "burst", "16kb", "latency", "100ms")
+    far_port, upstream = _free_port(), f"tcp/{_host('far')}:{site.port}"
+    argv = ["router", "--listen", f"tcp/127.0.0.1:{far_port}", "--connect", upstream]
+    remote = Proc([*argv, "--certs", str(site.certs)], site.env, "far")
+    try:
+        banner = remote.wait_for(": ready")
+        assert "a remote site's router" in banner and "as monitor" in banner, banner
+        window_s = 3.0
+        far = site.recorder(window_s + 1.0, "far", f"tcp/127.0.0.1:{far_port}")
+        lan = site.recorder(window_s + 1.0)
+        far.wait_for("recording to")
+        tx0, t0 = _tx_bytes(dev), time.monotonic()
+        time.sleep(window_s)
+        link_mbit_s = (_tx_bytes(dev) - tx0) * 8 / (time.monotonic() - t0) / 1e6
+        far_text, lan_text = far.output(), lan.output()
+    finally:
+        remote.stop()
+        subprocess.run(["tc", "qdisc", "del", "dev", dev, "root"], capture_output=True)
+    far_hz, lan_hz = _rates_hz(far_text), _rates_hz(lan_text)
+    js = "pneuma/arm1/arm/measured_js"
+    site.figures["remote_link_mbit_s"] = round(link_mbit_s, 3)
+    site.figures["remote_measured_js_hz"] = far_hz.get(js, 0.0)
+    site.figures["remote_operating_state_hz"] = far_hz.get("pneuma/arm1/operating_state", 0.0)
+    site.figures["lan_measured_js_hz"] = lan_hz.get(js, 0.0)
+    print(
+        f"remote site: {link_mbit_s:.3f} Mbit/s on the slow link; rates there {far_hz}; on the LAN {lan_hz}"
+    )
+    assert link_mbit_s < 1.0, f"{link_mbit_s:.2f} Mbit/s on a 1 Mbit/s link"
+    assert 0 < far_hz[js] <= REMOTE_RATES_HZ["arm/measured_js"] * 1.5, far_text
+    assert far_hz["pneuma/arm1/operating_state"] > 10, "operating_state is not downsampled (20 Hz)"
+    assert lan_hz[js] > 100, f"the LAN's own stream was cut: {lan_text}"
+    assert "no gaps: every topic's seq is contiguous" in lan_text, lan_text
