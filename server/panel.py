@@ -100,8 +100,6 @@ class OperatorPanel:
                 "Roll (deg)", d(lim.roll_range_rad[0]), d(lim.roll_range_rad[1]), 0.5, 0.0
             )
             self.pivot_md = g.add_markdown("Arrow keys nudge yaw and pitch, PgUp/PgDn depth (Shift: x5).")
-        with g.add_folder("Gamepad", order=25):
-            g.add_markdown(gamepad_mapping_md())
         with g.add_folder("Haptics and grip", order=30):
             self.gain = g.add_slider("Haptic gain", 0.0, max(0.1, info.haptic_gain_max), 0.1, 0.0)
             self.gain_exact = g.add_number("Haptic gain (exact)", 0.0, min=0.0, step=0.1)
@@ -111,6 +109,8 @@ class OperatorPanel:
             self.rec_button = g.add_button("Start recording", icon=viser.Icon.PLAYER_RECORD)
             self.rec_md = FixedText(g, 2)
             self.rec_md.set(REC_IDLE)
+        with g.add_folder("Gamepad", order=45):  # below the controls: it moves none of them
+            g.add_markdown(gamepad_mapping_md())
         sc = client.scene
         self.target = sc.add_transform_controls(
             "/pneuma/pivot_target", scale=0.06, disable_rotations=True, visible=False, depth_test=False
@@ -353,6 +353,9 @@ class OperatorPanel:
             if force or abs(self.gain_exact.value - st.haptic_gain) > 0.05:
                 self.gain_exact.value = st.haptic_gain  # type: ignore[misc]
             text = f"stability limit {st.haptic_gain_max:.2f} (seed 001 section 6)"
+            gt = self.link.latest(P.GRASP_MEASURED_CF, P.GraspTorque)
+            if gt is not None and gt.gain_share < 0.995:  # the passivity guard holds it down
+                text += f"; displayed at {gt.gain_share * st.haptic_gain:.1f}: the channel generated energy"
             if self.gain_md.content != text:
                 self.gain_md.content = text
         finally:

@@ -256,6 +256,27 @@ def click_to_robot(page: Page, s: Stack, button: Locator, verb: str, who: str = 
     )
 
 
+STILL_MARGIN_S = 1.5
+"""The robot allows registering after 0.2 s still; the test clicks after this long, so that the
+arm's last settling after home is over."""
+
+
+def still_for(s: Stack, seconds: float) -> None:
+    """Until the robot has allowed registering the RCM for ``seconds`` without a break."""
+    since: list[float] = []
+
+    def held() -> bool:
+        if not s.state()["operating_state"]["register_rcm_allowed"]:
+            since.clear()
+            return False
+        since[:] = since or [time.monotonic()]
+        return time.monotonic() - since[0] >= seconds
+
+    eventually(
+        held, lambda: f"the robot allows register for {seconds} s: {s.state()['operating_state']}", 90.0
+    )
+
+
 def test_register_rcm_from_the_page(context: BrowserContext, clean: Stack) -> None:
     s = clean
     page = open_view(context, s, "operator", "alice")
@@ -269,21 +290,16 @@ def test_register_rcm_from_the_page(context: BrowserContext, clean: Stack) -> No
     homed = click_to_robot(page, s, page.get_by_role("button", name="Home"), "home")
     assert homed["ok"], homed
 
-    refusals: list[str] = []
-    for _ in range(3):  # "still" can lapse between the page showing it and the click reaching the robot
-        try:
-            expect(register).to_be_enabled(timeout=REGISTER_TIMEOUT_MS)
-        except AssertionError:
-            said = s.state()["operating_state"]
-            raise AssertionError(f"Register RCM stayed disabled; the robot says {said}") from None
-        expect(page.get_by_text("ready: the tool tip becomes the RCM")).to_be_visible()
-        entry = click_to_robot(page, s, register, "register_rcm")
-        if entry["ok"]:
-            break
-        refusals.append(entry["result"])
-        wait_notification(page, "register_rcm: refused")
-    else:
-        raise AssertionError(f"Register RCM was refused each time: {refusals}")
+    # "still" flickers while the arm settles after home: click once it has held for a while
+    still_for(s, STILL_MARGIN_S)
+    try:
+        expect(register).to_be_enabled(timeout=REGISTER_TIMEOUT_MS)
+    except AssertionError:
+        said = s.state()["operating_state"]
+        raise AssertionError(f"Register RCM stayed disabled; the robot says {said}") from None
+    expect(page.get_by_text("ready: the tool tip becomes the RCM")).to_be_visible()
+    entry = click_to_robot(page, s, register, "register_rcm")
+    assert entry["ok"], entry
     s.wait_state(lambda v: v["operating_state"]["rcm_registered"] and v["rcm_m"] is not None, timeout=30)
     expect(status(page)).to_contain_text("RCM registered")
 

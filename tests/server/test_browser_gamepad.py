@@ -67,9 +67,11 @@ def pivoting(s: Stack) -> list[float]:
 
 
 def last_sent(s: Stack) -> str:
-    """When the page's last pivot target reached the console (the audit's newest browser pivot)."""
+    """When the console last took a pivot target from the page (the audit's newest accepted browser
+    pivot; a refused one, as a fresh press on a page without the lease sends, moves nothing)."""
     tail = s.call("GET", "/api/audit?n=100", who="carol").body
-    return max((e["time"] for e in tail if e["what"] == "pivot" and e["via"] == "browser"), default="")
+    took = [e["time"] for e in tail if e["what"] == "pivot" and e["via"] == "browser" and e["ok"]]
+    return max(took, default="")
 
 
 def grips(s: Stack) -> list[float]:
