@@ -108,6 +108,7 @@ class Console:
         self.audit = audit
         self.leases = LeaseTable(clock)
         self.leases.on_change = self._lease_changed
+        self.bridge.on_gone.append(self._robot_gone)
         self.lease_listeners: list[Callable[[str, str | None, str | None], None]] = []
         self.recordings = Recordings(session, recordings_dir, audit, clock)
         self.public_url = ""
@@ -183,6 +184,15 @@ class Console:
         if not out.ok:
             raise ConflictError(out.reason)
         return self.lease_info(robot_id)
+
+    def _robot_gone(self, link: RobotLink) -> None:
+        """A robot gone from the network (its liveliness token went: a cut link, a restart) loses its
+        lease: listed again, it is commanded only once an operator takes the lease anew (issue 14)."""
+        ended = self.leases.end(link.id)
+        if ended is not None:
+            self.audit.append(
+                ended.holder, link.id, "lease ended", True, "the robot left the network", via=ended.via
+            )
 
     def _lease_changed(self, robot_id: str, old: str | None, new: str | None) -> None:
         link = self.bridge.get(robot_id)

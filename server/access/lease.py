@@ -113,6 +113,14 @@ class LeaseTable:
         self._notify(robot, who, None)
         return LeaseOutcome(True)
 
+    def end(self, robot: str) -> Lease | None:
+        """End the robot's lease whoever holds it (the robot left the network): the lease that was."""
+        with self._lock:
+            cur = self._leases.pop(robot, None)
+        if cur is not None:
+            self._notify(robot, cur.holder, None)
+        return cur
+
     def check(self, robot: str, who: str) -> LeaseOutcome:
         """May ``who`` command ``robot`` now? Renews the lease when it may."""
         with self._lock:

@@ -271,3 +271,16 @@ def test_on_change_may_read_the_table_when_a_lease_lapses(table: LeaseTable, clo
     worker.join(timeout=5)
     assert not worker.is_alive(), "tick() deadlocked: on_change was called with the table's lock held"
     assert seen == ["alice", None]
+
+
+def test_a_robot_leaving_the_network_ends_its_lease_and_it_must_be_taken_anew(
+    table: LeaseTable, changes: list[tuple[str, str | None, str | None]]
+) -> None:
+    table.acquire(R, "alice", "browser")
+    table.acquire("arm2", "bob", "api")
+    ended = table.end(R)
+    assert ended is not None and (ended.holder, ended.via) == ("alice", "browser")
+    assert holder(table) is None and holder(table, "arm2") == "bob"
+    assert changes[-1] == (R, "alice", None)
+    assert not table.check(R, "alice").ok  # back on the network, alice must take it again
+    assert table.end(R) is None and changes[-1] == (R, "alice", None)  # nothing held: nothing told

@@ -270,6 +270,17 @@ class Site:
         with urllib.request.urlopen(req, timeout=2) as r:
             return {x["id"]: x for x in json.loads(r.read())}
 
+    def lease(self, robot_id: str, method: str) -> dict:
+        """The console's operator takes (POST) or releases (DELETE) the robot's lease: its answer."""
+        stack = self.console
+        req = urllib.request.Request(
+            f"{stack.base}/api/robots/{robot_id}/lease",  # type: ignore[attr-defined]
+            headers={"Authorization": f"Bearer {stack.operator_token}"},  # type: ignore[attr-defined]
+            method=method,
+        )
+        with urllib.request.urlopen(req, timeout=5) as r:
+            return dict(json.loads(r.read()))
+
     def online(self, robot_id: str) -> bool:
         seen = self.robots().get(robot_id)
         return seen is not None and bool(seen["online"])
@@ -431,6 +442,7 @@ def test_a_cut_link_holds_the_robot_the_console_shows_it_offline_and_back_the_ot
     site: Site, arm1: object
 ) -> None:
     setpoint = _pivoting(arm1)
+    holder = site.lease("arm1", "POST")["holder"]  # the console's operator holds it too
     session, arm2_events = _events_of(site, "arm2")
     arm2_offline: list[float] = []
     try:
@@ -462,8 +474,13 @@ def test_a_cut_link_holds_the_robot_the_console_shows_it_offline_and_back_the_ot
     # the script's stream never stopped, yet the robot stays in hold: only a new mode command resumes it
     time.sleep(1.0)
     _holds(arm1, setpoint)
-    last = arm1.view().operating_state.last_event  # type: ignore[attr-defined]
-    assert last in ("servo_timeout", "commanders_lost"), last
+    st = arm1.view().operating_state  # type: ignore[attr-defined]
+    assert st.last_event in ("servo_timeout", "commanders_lost"), st.last_event
+    # the console's lease ended with the robot's token: an operator must take it anew
+    after = site.robots()["arm1"]["lease"]["holder"]
+    site.figures["cut_console_lease"] = f"{holder} before, {after} after"  # type: ignore[assignment]
+    assert holder == "up-operator" and after is None, (holder, after)
+    assert st.commanders == ["lab"], f"commanders after the return: {st.commanders}"
     assert _pivoting(arm1) is not None  # the operator's explicit action resumes the stream
     arm1.set_mode("hold")  # type: ignore[attr-defined]
 
