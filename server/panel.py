@@ -353,6 +353,9 @@ class OperatorPanel:
             if force or abs(self.gain_exact.value - st.haptic_gain) > 0.05:
                 self.gain_exact.value = st.haptic_gain  # type: ignore[misc]
             text = f"stability limit {st.haptic_gain_max:.2f} (seed 001 section 6)"
+            gt = self.link.latest(P.GRASP_MEASURED_CF, P.GraspTorque)
+            if gt is not None and gt.gain_share < 0.995:  # the passivity guard holds it down
+                text += f"; displayed at {gt.gain_share * st.haptic_gain:.1f}: the channel generated energy"
             if self.gain_md.content != text:
                 self.gain_md.content = text
         finally:

@@ -19,3 +19,6 @@ class ControllerConfig:
     """Seed 000 eq. (4): the friction model fed forward in the forceps' position loop."""
     slave_viscosity_compensation: bool = True
     """Seed 001 eq. (21): the slave's viscous force taken out of the grasp torque estimate."""
+    haptic_passivity: bool = True
+    """The master's passivity observer and controller (Hannaford and Ryu 2002), and the displayed
+    gain it lowers when that is not enough; False: eq. (22)'s display alone (as seed 001)."""

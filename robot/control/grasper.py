@@ -3,7 +3,8 @@
 - slave: position PD -> velocity PI -> force PI cascade (Fig. 7, Table 2), reference x_sr = alpha x_m
   (eq. (13)) from the low-pass filtered master;
 - grasp torque estimate tau_ext = J_s (f - c x_s'), eq. (21) (eq. (20) without the viscosity term);
-- master: bellows force PI (Table 1) displaying tau_m = beta tau_ext (eq. (22)) through eq. (2).
+- master: bellows force PI (Table 1) displaying tau_m = beta tau_ext (eq. (22)) through eq. (2),
+  under a passivity observer and controller (:mod:`pneuma.robot.control.passivity`).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from pneuma.robot.control.actuation import CENTRE_V, V_MAX, V_MIN, areas, bellows_force
 from pneuma.robot.control.filters import PI, Differentiator, LowPass
+from pneuma.robot.control.passivity import PassivityGuard
 from pneuma.robot.model import grasper as gm
 from pneuma.robot.model.params import NOMINAL, RobotParams
 
@@ -77,10 +79,12 @@ class SlaveController:
 class MasterController:
     """Bellows force PI (Table 1) displaying beta times the estimated grasp torque (eq. (22))."""
 
-    def __init__(self, params: RobotParams = NOMINAL, dt_s: float = 1e-3) -> None:
+    def __init__(self, params: RobotParams = NOMINAL, dt_s: float = 1e-3, passivity: bool = True) -> None:
         g = params.gains.grasper
         self.p = params
         self.pi = PI(g.Kpb_v_per_n, g.Kib_v_per_n_s, dt_s, PI_LIMIT_V)
+        self.guard = PassivityGuard(params, dt_s) if passivity else None
+        """The passivity observer and controller on the handle (None: the display as eq. (22) alone)."""
         self.x_m_filter = LowPass(g.master_filter_hz, dt_s)
         m = params.grasper.master
         self.F_max_n = m.bellows_max_pressure_pa * gm.bellows_area_m2(m)
@@ -91,17 +95,24 @@ class MasterController:
     def reset(self) -> None:
         self.pi.reset()
         self.x_m_filter.reset()
+        if self.guard is not None:
+            self.guard.reset()
 
     def filtered_x_m(self, x_m_m: float) -> float:
         """The low-pass filtered bellows displacement that drives the slave (seed 001 section 6)."""
         return self.x_m_filter(x_m_m)
 
     def step(self, x_m_m: float, p_gauge: F64, tau_ext_nm: float) -> float:
-        """Valve voltage of the bellows for displaying beta * tau_ext on the handle."""
-        self.tau_m_ref_nm = self.beta * max(tau_ext_nm, 0.0)  # eq. (22); a grasp only squeezes
+        """Valve voltage of the bellows for displaying beta * tau_ext on the handle (the share of
+        beta the passivity guard leaves), the guard's controller taking off the force reference
+        what the channel generates."""
+        share = 1.0 if self.guard is None else self.guard.gain_1
+        self.tau_m_ref_nm = share * self.beta * max(tau_ext_nm, 0.0)  # eq. (22); a grasp only squeezes
         F_ref = gm.bellows_force_for_torque(x_m_m, self.tau_m_ref_nm, self.p.grasper.master)  # eq. (2)
         self.F_ref_n = min(max(F_ref, 0.0), self.F_max_n)  # the bellows withstands 0.1 MPa
         F = bellows_force(p_gauge, self.p)
+        if self.guard is not None:
+            self.F_ref_n = self.guard.limit(self.F_ref_n, F, x_m_m)
         return min(max(CENTRE_V + self.pi(self.F_ref_n - F), V_MIN), V_MAX)  # actuation.to_volts
 
     def displayed_torque_nm(self, x_m_m: float, p_gauge: F64) -> float:

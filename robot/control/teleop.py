@@ -25,7 +25,7 @@ class GraspTeleop:
         cfg = ControllerConfig() if config is None else config
         self.p = params
         self.slave = SlaveController(params, dt_s, viscosity_compensation=cfg.slave_viscosity_compensation)
-        self.master = MasterController(params, dt_s)
+        self.master = MasterController(params, dt_s, passivity=cfg.haptic_passivity)
         g = params.grasper
         self.alpha = g.alpha_1
         self.tau_max_nm = params.safety.grasp_torque_max_nm
@@ -89,6 +89,20 @@ class GraspTeleop:
         self.x_sr_m = self._capped(self.x_sr_m, x_s_m)
         v_slave = self.slave.step(x_s_m, p_gauge, self.x_sr_m)
         return v_slave, self.master.step(x_m_m, p_gauge, 0.0)
+
+    @property
+    def gain_share(self) -> float:
+        """The share of beta the handle displays now (the passivity guard's; 1 without it)."""
+        return 1.0 if self.master.guard is None else self.master.guard.gain_1
+
+    @property
+    def dissipated_j(self) -> float:
+        """What the passivity controller has taken out since teleoperation began, J."""
+        return 0.0 if self.master.guard is None else self.master.guard.dissipated_j
+
+    def passivity_notice(self) -> str:
+        """The passivity guard's report, once, as it first lowers the displayed gain."""
+        return "" if self.master.guard is None else self.master.guard.take_notice()
 
     def forceps_opening(self, x_m_m: float) -> float:
         """For the wrist forceps: the handle closes the jaws, its travel mapped from the opening's

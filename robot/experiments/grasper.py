@@ -14,7 +14,17 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from pneuma.robot.experiments.rig import MISMATCH, check, make_plant, mismatch_of, plant_of, run, supervisor
+from pneuma.robot.control.config import ControllerConfig
+from pneuma.robot.experiments.rig import (
+    MISMATCH,
+    TICK_S,
+    check,
+    make_plant,
+    mismatch_of,
+    plant_of,
+    run,
+    supervisor,
+)
 from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
 from pneuma.robot.model import grasper as gm
 from pneuma.robot.model.params import NOMINAL
@@ -22,6 +32,7 @@ from pneuma.robot.protocol import Instrument, Mode
 from pneuma.robot.runtime.supervisor import Supervisor
 from pneuma.sim.plant import Plant
 from pneuma.sim.world import Environment, GripperObject, Mismatch, OperatorHand
+from scipy import signal
 
 SETTLE_S = 0.5
 SENSOR_JIG_NM_PER_M = 200.0
@@ -34,9 +45,11 @@ def _rmse(a: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(a))))
 
 
-def _robot(plant: Plant) -> Supervisor:
-    """The robot's runtime over ``plant`` with the grasper instrument, enabled in hold mode."""
-    return supervisor(plant, instrument=Instrument.GRASPER)
+def _robot(plant: Plant, passivity: bool = True) -> Supervisor:
+    """The robot's runtime over ``plant`` with the grasper instrument, enabled in hold mode
+    (``passivity`` False: without the master's passivity guard, the loop as seed 001 has it)."""
+    config = None if passivity else ControllerConfig(haptic_passivity=False)
+    return supervisor(plant, instrument=Instrument.GRASPER, config=config)
 
 
 def _servo(sup: Supervisor, x_s_m: float) -> None:
@@ -178,6 +191,8 @@ def bilateral_run(
     grip: Callable[[float], float] | None = None,
     mismatch: Mismatch = DEFAULT_MISMATCH,
     beyond_limit: bool = False,
+    passivity: bool = True,
+    events: list[tuple[str, str]] | None = None,
 ) -> dict[str, np.ndarray]:
     """The robot teleoperated: the operator's hand squeezes the master (``grip(t)``, default:
     close to just past the contact, then squeeze and release twice as in 7.3); the robot's
@@ -186,14 +201,16 @@ def bilateral_run(
 
     The haptic gain is set by the robot's ``set_haptic_gain``, which refuses a beta above the
     loop's stability limit; ``beyond_limit`` (the stability check of section 6 only) sets it on the
-    teleoperation's master directly, past that refusal."""
+    teleoperation's master directly, past that refusal. ``passivity`` False takes the master's
+    passivity guard out (:class:`~pneuma.robot.control.config.ControllerConfig`). ``events``
+    collects the robot's events of the run."""
     x_c = gm.piston_position(angle_rad)
     env = Environment(
         gripper_object=GripperObject(enabled=True, contact_x_s_m=x_c, stiffness_nm_per_m=stiffness_nm_per_m),
         hand=OperatorHand(enabled=True),
     )
     plant = make_plant(env, seed=mismatch.seed, mismatch_scale=mismatch.scale)
-    sup = _robot(plant)
+    sup = _robot(plant, passivity)
     if beyond_limit and beta > sup.beta_max:
         sup.grasp.beta = beta
     else:
@@ -201,8 +218,10 @@ def bilateral_run(
     check(sup.set_mode(Mode.TELEOP), "teleoperation")
     teleop = sup.grasp
     log: dict[str, list[float]] = {
-        k: [] for k in ("t_s", "tau_est", "tau_true", "tau_handle", "x_sr", "x_s", "x_m")
+        k: []
+        for k in ("t_s", "tau_est", "tau_true", "tau_handle", "x_sr", "x_s", "x_m", "share", "dissipated")
     }
+    guard = teleop.master.guard
     t0 = sup.time_s + sup.dt_s
 
     def hand(t: float) -> None:
@@ -219,9 +238,41 @@ def bilateral_run(
         log["tau_handle"].append(teleop.displayed_torque_nm(f.master_encoder_m, f.pressure_gauge_pa))
         log["x_s"].append(tr.grasper_x_s_m)
         log["x_m"].append(tr.master_x_m_m)
+        log["share"].append(1.0 if guard is None else guard.gain_1)
+        log["dissipated"].append(0.0 if guard is None else guard.dissipated_j)
 
+    sup.take_events()
     run(sup, run_s, hand, record, progress)
+    if events is not None:
+        events.extend(sup.take_events())
     return {k: np.array(v) for k, v in log.items()}
+
+
+RIPPLE_BAND_HZ = (1.0, 10.0)
+"""The band of the true grasp torque scored as ripple: the 2 Hz limit cycle of seed 001 section 6
+and its harmonics, above the hand's squeezes (0.25 Hz) and below the sensor noise."""
+CONTACT_NM = 1e-4
+"""Below this true torque (0.1 mN m) the jaws hold nothing: contact lost."""
+
+
+def holding_metrics(log: dict[str, np.ndarray], after: np.ndarray) -> dict[str, float]:
+    """What the grasp was like to hold: ``torque_ripple_mnm``, the rms of the true torque's
+    :data:`RIPPLE_BAND_HZ` band; ``contact_lost_s``, the time the jaws let go once they had held
+    the object for 0.5 s; what the passivity guard dissipated (mJ) and the least share of the gain
+    it left."""
+    sos = signal.butter(2, RIPPLE_BAND_HZ, btype="band", fs=1.0 / TICK_S, output="sos")
+    band = signal.sosfiltfilt(sos, log["tau_true"])
+    held = log["tau_true"] > 10 * CONTACT_NM
+    t = log["t_s"]
+    lost = np.zeros_like(held)
+    if held.any():
+        lost = (t > t[int(np.argmax(held))] + 0.5) & (log["tau_true"] <= CONTACT_NM)
+    return {
+        "torque_ripple_mnm": 1e3 * _rmse(band[after]),
+        "contact_lost_s": float(np.count_nonzero(lost & after)) * TICK_S,
+        "dissipated_mj": 1e3 * float(log["dissipated"][-1]),
+        "gain_share_min": float(np.min(log["share"])),
+    }
 
 
 def run_bilateral(p: dict[str, float], progress: Progress) -> Outcome:
@@ -247,6 +298,7 @@ def run_bilateral(p: dict[str, float], progress: Progress) -> Outcome:
             "display_ratio": ratio,
             "max_position_error_mm": 1e3 * float(np.max(pos_err)),
             "max_torque_mnm": 1e3 * float(np.max(log["tau_true"])),
+            **holding_metrics(log, after),
         },
         series={
             "t_s": log["t_s"].tolist()[::10],
@@ -316,7 +368,9 @@ EXPERIMENTS = [
 ]
 
 
-def _hold_grasp(beta: float, duration_s: float, mismatch: Mismatch, progress: Progress) -> np.ndarray:
+def _hold_grasp(
+    beta: float, duration_s: float, mismatch: Mismatch, progress: Progress, passivity: bool = False
+) -> np.ndarray:
     """The robot teleoperated, holding a Table 3 organ (K_o) at 25 deg with a constant grip at
     ``beta`` (also above the robot's limit: this is the check of that limit); the master's
     displacement x_m over time (the loop's oscillation shows there first)."""
@@ -329,6 +383,7 @@ def _hold_grasp(beta: float, duration_s: float, mismatch: Mismatch, progress: Pr
         grip=lambda t: 0.8 if t > 0.3 else 0.3,
         mismatch=mismatch,
         beyond_limit=True,
+        passivity=passivity,
     )
     return log["x_m"]
 
@@ -349,18 +404,21 @@ def growth_rate_per_s(x: np.ndarray, start_s: float, window_s: float = 1.0, tick
 
 
 def run_stability(p: dict[str, float], progress: Progress) -> Outcome:
-    """The beta limit of the linearised loop, then the simulated loop at 0.9 and 1.1 times it."""
+    """The beta limit of the linearised loop, then the simulated loop at 0.9 and 1.1 times it as
+    seed 001 has it (the model's check), and at 1.1 and 2 times it under the master's passivity
+    guard (which must keep any of them from growing)."""
     from pneuma.robot.control import stability
 
     beta_max = stability.beta_limit(model="full")
     beta_paper_model = stability.beta_limit(model="paper")
+    runs = ((0.9, False), (1.1, False), (1.1, True), (2.0, True))
     rates = []
-    for i, factor in enumerate((0.9, 1.1)):
+    for i, (factor, guarded) in enumerate(runs):
 
         def sub(frac: float, i: int = i) -> None:
-            progress((i + frac) / 2)
+            progress((i + frac) / len(runs))
 
-        x = _hold_grasp(factor * beta_max, p["duration_s"], mismatch_of(p), sub)
+        x = _hold_grasp(factor * beta_max, p["duration_s"], mismatch_of(p), sub, passivity=guarded)
         rates.append(growth_rate_per_s(x, start_s=2.0))
     threshold = p["growth_threshold_per_s"]
     return Outcome(
@@ -371,6 +429,9 @@ def run_stability(p: dict[str, float], progress: Progress) -> Outcome:
             "unstable_at_1_1": bool(rates[1] >= threshold),
             "growth_at_0_9_per_s": rates[0],
             "growth_at_1_1_per_s": rates[1],
+            "guarded_stable_at_1_1_and_2": bool(max(rates[2:]) < threshold),
+            "guarded_growth_at_1_1_per_s": rates[2],
+            "guarded_growth_at_2_per_s": rates[3],
         },
     )
 

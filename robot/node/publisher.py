@@ -159,7 +159,12 @@ def publish_streams(out: Outbox, s: Any, truth: Any, slow: bool) -> None:
             grasp_force=s.grasp_force,
         )
     if out.listened(P.GRASP_MEASURED_CF):
-        gt = dict(estimated_nm=s.grasp_torque_nm, displayed_nm=s.displayed_torque_nm)
+        gt = dict(
+            estimated_nm=s.grasp_torque_nm,
+            displayed_nm=s.displayed_torque_nm,
+            gain_share=s.haptic_gain_share,
+            dissipated_j=s.passivity_dissipated_j,
+        )
         out.put(P.GRASP_MEASURED_CF, P.GraspTorque, t, **gt)
     if s.pivot_measured is not None and out.listened(P.PIVOT_MEASURED_JS):
         pm = floats(s.pivot_measured)

@@ -116,6 +116,11 @@ class GraspTorque(Published):
     estimated_nm: Finite
     displayed_nm: Finite
     """The torque the master handle displays (beta x estimated, through eq. (2))."""
+    gain_share: Finite = 1.0
+    """The share of the haptic gain the handle displays now: below 1 while the master's passivity
+    guard holds it down (the channel generated energy it could not take out otherwise)."""
+    dissipated_j: Finite = 0.0
+    """What the passivity controller has taken out of the channel since teleoperation began, J."""
 
 
 class Pressures(Published):
@@ -164,7 +169,8 @@ class Event(Published):
     ``fault``, ``estop``, ``setpoint_limited``, ``dropped`` (a malformed, oversized or out-of-order
     setpoint, or one from a sender not holding the stream), ``unauthorised`` (a command or setpoint
     without a valid authenticator), ``loop_behind``, ``loop_recovered``, ``rcm_error`` (the shaft
-    strayed past the RCM bound in pivot mode: the pivot setpoint held)."""
+    strayed past the RCM bound in pivot mode: the pivot setpoint held), ``haptic_passivity`` (the
+    haptic channel generated energy: the displayed gain is lowered)."""
     detail: str
 
 

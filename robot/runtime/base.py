@@ -325,6 +325,9 @@ class SupervisorBase:
         else:
             step = self.grasp.teleop if teleop else self.grasp.hold
             volts[SLAVE_VALVE], volts[MASTER_VALVE] = step(f.grasper_encoder_m, x_m, p)
+            notice = self.grasp.passivity_notice() if teleop else ""
+            if notice:
+                self._event("haptic_passivity", notice)
         return volts
 
     def _tracking_watchdog(self, q: F64, q_ref: F64, compliant: bool, now_s: float) -> None:

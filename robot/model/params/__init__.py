@@ -34,6 +34,7 @@ from pneuma.robot.model.params.dynamics import DynamicsParams
 from pneuma.robot.model.params.forceps import ForcepsParams
 from pneuma.robot.model.params.gains import GainParams
 from pneuma.robot.model.params.grasper import GrasperParams, MasterHandleParams, SlaveGripperParams
+from pneuma.robot.model.params.haptics import HapticGuardParams
 from pneuma.robot.model.params.pivot import PivotParams
 from pneuma.robot.model.params.pneumatics import PneumaticParams
 from pneuma.robot.model.params.rcm import RcmDetectParams
@@ -55,6 +56,7 @@ class RobotParams:
     gains: GainParams = group(GainParams)
     safety: SafetyParams = group(SafetyParams)
     rcm: RcmDetectParams = group(RcmDetectParams)
+    haptics: HapticGuardParams = group(HapticGuardParams)
 
 
 NOMINAL = RobotParams()
@@ -72,6 +74,7 @@ __all__ = [
     "GainParams",
     "GrasperParams",
     "GravityCompensation",
+    "HapticGuardParams",
     "Instrument",
     "MasterHandleParams",
     "PivotParams",

@@ -52,7 +52,8 @@ def test_bilateral_grasp_displays_beta_times_the_estimate() -> None:
 
 def test_haptic_stability_reports_the_linear_limit_and_a_settled_loop_below_it() -> None:
     """Section 6: beta_max is the (finite) limit of the full linear model, and the simulated loop at
-    0.9 beta_max settles."""
+    0.9 beta_max settles; under the master's passivity guard the loop at 1.1 and 2 times beta_max
+    does not grow either."""
     m = _run("haptic-stability")
     assert math.isfinite(m["beta_max"])
     assert m["beta_max"] > 0.0
@@ -61,3 +62,23 @@ def test_haptic_stability_reports_the_linear_limit_and_a_settled_loop_below_it()
     assert isinstance(m["stable_at_0_9"], bool)
     assert m["stable_at_0_9"] is True
     assert isinstance(m["unstable_at_1_1"], bool)
+    assert m["guarded_stable_at_1_1_and_2"] is True
+
+
+def test_bilateral_grasp_holds_the_jig_without_a_limit_cycle() -> None:
+    """At seed 001's beta = 12 on the sensor jig, the master's passivity guard keeps the 2 Hz limit
+    cycle out: the true torque's 1-10 Hz ripple within 2 mN m and no lost contact (without the
+    guard, as seed 001 has it: several mN m and the jaws let go), the handle still showing beta
+    times the estimate within 10 %, the gain kept whole."""
+    m = _run("grasp-bilateral")
+    assert m["torque_ripple_mnm"] <= 2.0
+    assert m["contact_lost_s"] == 0.0
+    assert m["display_ratio"] == pytest.approx(12.0, rel=0.1)
+    assert m["gain_share_min"] == 1.0
+    assert m["dissipated_mj"] > 0.0, "the guard had work to do"
+    from pneuma.robot.experiments.grasper import SETTLE_S, bilateral_run, holding_metrics
+
+    raw = bilateral_run(12.0, math.radians(25.0), SETTLE_S + 3.0, lambda _: None, passivity=False)
+    unguarded = holding_metrics(raw, raw["t_s"] > SETTLE_S + 0.5)
+    assert unguarded["torque_ripple_mnm"] > 2.0 * m["torque_ripple_mnm"]
+    assert unguarded["contact_lost_s"] > 0.1
