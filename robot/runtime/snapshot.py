@@ -42,7 +42,7 @@ class Snapshot:
     qd: F64
     effort: F64
     q_setpoint: F64
-    """(6,) the arm's joint setpoint, rad."""
+    """(6,) the arm's joint setpoint the cascades track, rad (in pivot mode with the pivot trim)."""
     p_tip: F64
     R_tip: F64
     pivot_measured: F64 | None
@@ -60,6 +60,9 @@ class Snapshot:
     """The slave piston, measured, m (closing positive)."""
     grasp_x_sr_m: float
     """The slave piston's reference, m."""
+    haptic_gain_share: float
+    """The share of the haptic gain the handle displays (the passivity guard's)."""
+    passivity_dissipated_j: float
     pressures: F64
     vented: bool
     """The dump valve is open (after ``vent``)."""
@@ -99,7 +102,7 @@ def take_snapshot(sup: SupervisorBase, register_allowed: Result, busy: bool) -> 
         q=sup.q.copy(),
         qd=sup.qd.copy(),
         effort=arm_drive_effort(pressures, sup.p),
-        q_setpoint=sup.arm.q_cmd.copy(),
+        q_setpoint=sup.arm.q_cmd + sup.pivot_trim.trim_rad,  # what the cascades track (pivot_trim)
         p_tip=p_tip,
         R_tip=R_tip,
         pivot_measured=pivot_m,
@@ -114,6 +117,8 @@ def take_snapshot(sup: SupervisorBase, register_allowed: Result, busy: bool) -> 
         displayed_torque_nm=float(sup.grasp.displayed_torque_nm(x_m, pressures)),
         grasp_x_s_m=float(f.grasper_encoder_m) if f is not None else 0.0,
         grasp_x_sr_m=float(sup.grasp.x_sr_m),
+        haptic_gain_share=float(sup.grasp.gain_share),
+        passivity_dissipated_j=float(sup.grasp.dissipated_j),
         pressures=pressures,
         vented=sup.vented,
         valves_closed=[ACTUATOR_NAMES[i] for i in np.flatnonzero(sup.closed)],
