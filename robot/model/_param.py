@@ -52,6 +52,7 @@ _UNIT_SUFFIXES: tuple[tuple[str, str], ...] = (
     ("_hz", "Hz"),
     ("_s", "s"),
     ("_v", "V"),
+    ("_w", "W"),
     ("_1", "1"),
 )
 
