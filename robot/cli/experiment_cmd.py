@@ -129,14 +129,15 @@ def _run_draws(exp: Any, sets: dict[str, str], draws: list[int], args: argparse.
     print(f"\n{exp.name} ({exp.seed_ref}): {exp.summary}")
     print("params: " + ", ".join(f"{k}={v:g}" for k, v in params.items() if k != "mismatch_seed"))
     names = [k for k, v in runs[draws[0]].items() if isinstance(v, int | float) and not isinstance(v, bool)]
+    w = max([26, *(len(k) + 1 for k in names)])
     head = "".join(f"{f'draw {d}':>10}" for d in draws)
-    print(f"\n{'metric':<26}{head}{'median':>10}{'min-max':>16}{'paper':>10}")
+    print(f"\n{'metric':<{w}}{head}{'median':>10}{'range':>20}{'paper':>10}")
     for k in names:
         vals = [float(runs[d][k]) for d in draws]
         cells = "".join(f"{_fmt(v):>10}" for v in vals)
-        spread = f"{_fmt(min(vals))}-{_fmt(max(vals))}"
+        spread = f"{_fmt(min(vals))} .. {_fmt(max(vals))}"
         paper = _fmt(exp.paper[k]) if k in exp.paper else "-"
-        print(f"{k:<26}{cells}{_fmt(float(statistics.median(vals))):>10}{spread:>16}{paper:>10}")
+        print(f"{k:<{w}}{cells}{_fmt(float(statistics.median(vals))):>10}{spread:>20}{paper:>10}")
     others = [k for k in runs[draws[0]] if k not in names]
     for k in others:
         print(f"{k}: " + "; ".join(f"draw {d}: {_fmt(runs[d][k])}" for d in draws))

@@ -61,7 +61,7 @@ def test_draws_runs_each_mismatch_draw_and_tabulates_them(pneuma, tmp_path) -> N
     offsets = [doc["draws"][d]["rcm_registered_offset_mm"] for d in ("0", "1")]
     assert offsets[0] != offsets[1]
     row = next(line for line in r.stdout.splitlines() if line.startswith("rcm_error_rms_mm"))
-    assert len(row.split()) == 1 + 2 + 2 + 1, row  # name, two draws, median, range, paper
+    assert len(row.split()) == 1 + 2 + 1 + 3 + 1, row  # name, two draws, median, "lo .. hi", paper
 
 
 def test_draws_are_refused_with_the_forms_they_take() -> None:
