@@ -224,7 +224,7 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
 
     @app.post("/api/robots/{robot_id}/pivot/nudge", response_model=P.RobotStateView, responses=WRITE)
     def nudge(robot_id: str, body: P.PivotNudge, ident: Who) -> P.RobotStateView:
-        return console.nudge_pivot(ident, robot_id, body.as_list(), "api")
+        return console.nudge_pivot(ident, robot_id, body.as_list(), "api", body.made_ms)
 
     @app.post("/api/robots/{robot_id}/pivot/rate", response_model=P.RobotStateView, responses=WRITE)
     def rate(robot_id: str, body: P.PivotRate, ident: Who) -> P.RobotStateView:
@@ -378,7 +378,7 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
     @app.post("/robots/{robot_id}/{view}/nudge", include_in_schema=False)
     def page_nudge(request: Request, robot_id: str, view: str, body: P.PivotNudge) -> P.RobotStateView:
         who = page_caller(request, robot_id, view)
-        return console.nudge_pivot(who, robot_id, body.as_list(), "browser")
+        return console.nudge_pivot(who, robot_id, body.as_list(), "browser", body.made_ms)
 
     @app.post("/robots/{robot_id}/{view}/rate", include_in_schema=False)
     def page_rate(request: Request, robot_id: str, view: str, body: P.PivotRate) -> P.RobotStateView:

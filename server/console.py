@@ -25,6 +25,7 @@ from pneuma.server.access.lease import LeaseTable, Via
 from pneuma.server.access.limits import RECORDING, ZENOH, ZenohLimits
 from pneuma.server.access.tokens import Identity, TokenStore
 from pneuma.server.bridge import Bridge, RobotLink
+from pneuma.server.latency import made_ns_from_ms
 from pneuma.server.recordings import RecordingRefusedError, Recordings
 
 LEASE_FREE_VERBS = frozenset({"estop"})
@@ -250,6 +251,11 @@ class Console:
         if not lease.ok:
             self.audit.append(who.name, robot_id, "pivot", False, lease.reason, payload=body, via=via)
             raise ConflictError(lease.reason)
+        try:
+            made_ns = made_ns_from_ms(setpoint.made_ms)
+        except ValueError as exc:
+            self.audit.append(who.name, robot_id, "pivot", False, str(exc), payload=body, via=via)
+            raise InvalidError(str(exc)) from None
         limits = pivot_params(link.info)
         # the robot's own setpoint limits (robot/model/pivot.py): the box, the cone, the depth window
         bad = pv.setpoint_violations(pv.PivotPose(*setpoint.as_list()), limits)
@@ -266,12 +272,15 @@ class Console:
         target = setpoint.as_list()
         if link.target is None or not np.allclose(link.target, target):
             self.audit.append(who.name, robot_id, "pivot", True, payload=body, via=via)
-        link.target = target
+        link.set_target(target, made_ns)
         link.stream_once()
         return self.state_view(robot_id)
 
-    def nudge_pivot(self, who: Identity, robot_id: str, delta: list[float], via: Via) -> P.RobotStateView:
-        """Move the pivot target by ``delta`` from where it is (or from the measured pivot)."""
+    def nudge_pivot(
+        self, who: Identity, robot_id: str, delta: list[float], via: Via, made_ms: float | None = None
+    ) -> P.RobotStateView:
+        """Move the pivot target by ``delta`` from where it is (or from the measured pivot);
+        ``made_ms``: when the operator made the input (wall clock, ms; as ``PivotRate.made_ms``)."""
         link = self.link(robot_id)
         self._require_operator(who, robot_id, "pivot", via)  # role and lease before the robot's pose
         lease = self.leases.check(robot_id, who.name)
@@ -287,7 +296,7 @@ class Console:
         new = [b + d for b, d in zip(base, delta, strict=True)]
         limits = pivot_params(link.info)
         new = clamp_pivot(new, limits)
-        return self.set_pivot(who, robot_id, _setpoint(new), via)
+        return self.set_pivot(who, robot_id, _setpoint(new, made_ms), via)
 
     def rate_pivot(self, who: Identity, robot_id: str, rate: P.PivotRate, via: Via) -> P.RobotStateView:
         """Move the pivot target at ``rate`` for ``rate.dt_s`` (a gamepad's stick): each rate within
@@ -301,7 +310,8 @@ class Console:
             why = "pivot rate outside the robot's speed limits: " + "; ".join(bad)
             self.audit.append(who.name, robot_id, "pivot", False, why, payload=rate.model_dump(), via=via)
             raise InvalidError(why)
-        return self.nudge_pivot(who, robot_id, [v * rate.dt_s for v in rate.as_list()], via)
+        delta = [v * rate.dt_s for v in rate.as_list()]
+        return self.nudge_pivot(who, robot_id, delta, via, rate.made_ms)
 
     # ---------------------------------------------------------------------------- recording
     def recording_status(self, robot_id: str, who: Identity | None = None) -> P.RecordingStatus:
@@ -335,8 +345,8 @@ class Console:
         self.bridge.close()
 
 
-def _setpoint(v: list[float]) -> P.PivotSetpoint:
-    return P.PivotSetpoint(yaw_rad=v[0], pitch_rad=v[1], depth_m=v[2], roll_rad=v[3])
+def _setpoint(v: list[float], made_ms: float | None = None) -> P.PivotSetpoint:
+    return P.PivotSetpoint(yaw_rad=v[0], pitch_rad=v[1], depth_m=v[2], roll_rad=v[3], made_ms=made_ms)
 
 
 def clamp_pivot(v: list[float], limits: PivotParams) -> list[float]:

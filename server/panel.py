@@ -18,10 +18,12 @@ import numpy as np
 import viser
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.robot.model import pivot as pv
+from pneuma.robot.node.latency import LatencyWindow
 from pneuma.server.access.tokens import Identity
 from pneuma.server.bridge import RobotLink
 from pneuma.server.console import Console, ConsoleError, clamp_pivot, pivot_params, pivot_rate_limits
 from pneuma.server.fixed_text import FixedText, escape
+from pneuma.server.latency import LatencyLine
 
 HAND_GUIDE_STIFFNESS_N_PER_M = 200.0
 """Dragging the hand-guide handle 5 cm from the tool pulls it with 10 N (a firm hand)."""
@@ -55,7 +57,10 @@ def gamepad_mapping_md() -> str:
 
 
 class OperatorPanel:
-    def __init__(self, console: Console, link: RobotLink, client: viser.ClientHandle, who: Identity) -> None:
+    def __init__(
+        self, console: Console, link: RobotLink, client: viser.ClientHandle, who: Identity,
+        drawn: LatencyWindow | None = None,
+    ) -> None:  # fmt: skip
         self.console = console
         self.link = link
         self.client = client
@@ -109,6 +114,8 @@ class OperatorPanel:
             self.rec_button = g.add_button("Start recording", icon=viser.Icon.PLAYER_RECORD)
             self.rec_md = FixedText(g, 2)
             self.rec_md.set(REC_IDLE)
+        with g.add_folder("Latency", order=44):  # fixed height, below the controls
+            self.latency = LatencyLine(client, link, drawn)
         with g.add_folder("Gamepad", order=45):  # below the controls: it moves none of them
             g.add_markdown(gamepad_mapping_md())
         sc = client.scene
@@ -277,6 +284,7 @@ class OperatorPanel:
         """Bring the controls in line with the robot and the lease (called a few times a second)."""
         if self._closed:
             return
+        self.latency.refresh()
         st = self.link.state()
         lease = self.console.lease_info(self.link.id)
         mine = lease.holder == self.who.name

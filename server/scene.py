@@ -21,9 +21,11 @@ from pneuma.robot.model import pivot as pv
 from pneuma.robot.model.actuators import ACTUATOR_NAMES
 from pneuma.robot.model.forceps import R_TOOL_FORCEPS
 from pneuma.robot.model.rotations import quat_wxyz, rot_seq
+from pneuma.robot.node.latency import LatencyWindow
 from pneuma.server.bridge import RobotLink
 from pneuma.server.console import pivot_params
 from pneuma.server.fixed_text import FixedText, escape
+from pneuma.server.latency import observe_drawn
 from viser.extras import ViserUrdf
 
 STATUS_LINES = 4
@@ -123,6 +125,8 @@ class RobotScene:
         self.link = link
         self.frames_sent = 0
         self.plot_frames_sent = 0
+        self.drawn_age = LatencyWindow()
+        """Robot-to-scene: the age of the tool pose each frame drew, when it was sent (server/latency.py)."""
         self._stop = threading.Event()
         info = link.info
         assert info is not None, "the scene needs the robot's info"
@@ -272,6 +276,7 @@ class RobotScene:
                     if self.frames_sent % plot_every == 0:
                         self.update_plots()
                 self.server.flush()
+                observe_drawn(self.link, f.tool, self.drawn_age)
             except Exception as exc:  # a bad frame must not end the scene
                 print(f"pneuma server: scene {self.link.id}: {exc!r}", flush=True)
             next_due = max(next_due + period, time.monotonic() - period)

@@ -7,6 +7,7 @@ from collections.abc import Mapping
 
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.server.bridge import Bridge
+from pneuma.server.latency import latencies
 from pneuma.server.viewer import Viewer
 
 
@@ -14,6 +15,7 @@ def console_stats(bridge: Bridge, viewers: Mapping[str, Viewer]) -> P.ConsoleSta
     robots = {}
     for rid, link in list(bridge.links.items()):
         viewer = viewers.get(rid)
+        applied, scene, warning = latencies(link, None if viewer is None else viewer.scene.drawn_age)
         robots[rid] = P.RobotStats(
             scene_frames=None if viewer is None else viewer.scene.frames_sent,
             plot_frames=None if viewer is None else viewer.scene.plot_frames_sent,
@@ -22,6 +24,9 @@ def console_stats(bridge: Bridge, viewers: Mapping[str, Viewer]) -> P.ConsoleSta
             robot_timing=link.latest(P.TIMING, P.Timing),
             dropped=link.dropped(),
             last_drop=link.last_drop,
+            input_to_applied=applied,
+            robot_to_scene=scene,
+            latency_warning=warning,
         )
     zenoh = P.ZenohStats(
         robots_listed=len(robots),

@@ -91,7 +91,9 @@ class Viewer:
         if replay and page.who.can_command:
             self.panels[client.client_id] = ReplayPanel(self.link, client)
         elif page.view == Role.OPERATOR and page.who.can_command:
-            self.panels[client.client_id] = OperatorPanel(self.console, self.link, client, page.who)
+            self.panels[client.client_id] = OperatorPanel(
+                self.console, self.link, client, page.who, self.scene.drawn_age
+            )
         else:
             client.gui.add_markdown("*Monitor view: watching only.*", order=5)
 

@@ -80,6 +80,8 @@ class RobotLink:
         self.events: deque[P.Event | P.CommandLog] = deque(maxlen=200)
         self.listeners: list[Callable[[P.Event | P.CommandLog], None]] = []
         self.target: list[float] | None = None
+        self.target_made_ns: int | None = None
+        """When the operator made :attr:`target` (wall clock, ns), streamed with it (None: not known)."""
         self._replied: tuple[float, P.OperatingState] | None = None
         self._servo_seq = 0
         self._servo_lock = threading.Lock()
@@ -245,6 +247,11 @@ class RobotLink:
             return CommandOutcome(r.ok, error, r.state)
         return CommandOutcome(False, f"robot {self.id} did not answer within {COMMAND_TIMEOUT_S:g} s", None)
 
+    def set_target(self, target: list[float], made_ns: int | None = None) -> None:
+        """A new pivot target and when it was made, together (the streamer sends them as one)."""
+        with self._servo_lock:
+            self.target, self.target_made_ns = target, made_ns
+
     def stream_once(self) -> None:
         """Send the pivot target once, if there is one and the robot is pivoting."""
         target = self.target
@@ -258,7 +265,8 @@ class RobotLink:
             return
         signer, _ = self.signer()
         with self._servo_lock:  # the streamer and a new target may both send: one seq order
-            payload = P.ServoPivot(seq=self._servo_seq, position=target).to_json().encode()
+            made_ns = self.target_made_ns
+            payload = P.ServoPivot(seq=self._servo_seq, position=target, made_ns=made_ns).to_json().encode()
             self._servo_seq += 1
             attachment = None if signer is None else signer.attachment(self._servo_key, payload)
             self._servo_pub.put(payload, attachment=attachment)

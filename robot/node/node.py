@@ -32,6 +32,7 @@ from pneuma.robot.model.pivot import default_rcm
 from pneuma.robot.model.urdf import build_urdf
 from pneuma.robot.node.auth import Verifier
 from pneuma.robot.node.credential import Credential
+from pneuma.robot.node.latency import LatencyWindow
 from pneuma.robot.node.limiter import EventLimiter
 from pneuma.robot.node.publisher import (
     ARM_NAMES,
@@ -83,6 +84,9 @@ class RobotNode:
         self._servo_holder: str | None = None
         self._servo_seq = -1
         self._servo_wall = -math.inf
+        self._servo_made_ns: int | None = None
+        self.servo_latency = LatencyWindow()
+        """Setpoints that carried ``made_ns``: made -> taken (published on ``timing``)."""
         self._state_lock = threading.Lock()
         self._state_gen = -1
         self._behind = False
@@ -250,6 +254,11 @@ class RobotNode:
         result = self.core.servo_pivot(np.array(msg.position))
         if not result.ok:
             self._drop(f"servo_jp: {result.reason}")
+        elif msg.made_ns is not None and msg.made_ns != self._servo_made_ns:
+            # taken: the next tick (within one loop period) applies it; a target streamed again
+            # carries its first made_ns, and only its first arrival is timed
+            self._servo_made_ns = msg.made_ns
+            self.servo_latency.add(time.monotonic(), (time.time_ns() - msg.made_ns) * 1e-9)
 
     @property
     def stream_holder(self) -> str | None:
@@ -323,7 +332,8 @@ class RobotNode:
 
     def _publish_timing(self) -> None:
         t = loop_timing(self.pacer.stats())
-        self._put(P.TIMING, P.Timing, **t.model_dump())
+        latency = self.servo_latency.stats(time.monotonic())
+        self._put(P.TIMING, P.Timing, **t.model_dump(), wall_ns=time.time_ns(), servo_latency=latency)
         if t.behind != self._behind:
             self._behind = t.behind
             self._put(

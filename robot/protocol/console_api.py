@@ -7,6 +7,7 @@ from typing import Literal
 from pneuma.robot.protocol.messages import (
     Finite,
     Instrument,
+    LatencyStats,
     Message,
     Mode,
     OperatingState,
@@ -14,6 +15,13 @@ from pneuma.robot.protocol.messages import (
     Timing,
 )
 from pydantic import Field
+
+MADE_MS_DOC = (
+    "When the operator made this input, wall clock in ms since the Unix epoch (a page's "
+    "performance.timeOrigin + performance.now()); optional. Refused (422) unless within the console's "
+    "clock window (server/latency.py: at most 0.5 s ahead of its clock, at most 5 s behind it). The "
+    "robot times the target it makes to when it takes it (input-to-applied latency)."
+)
 
 
 # ------------------------------------------------------------------------ HTTP request bodies
@@ -24,6 +32,7 @@ class PivotSetpoint(Message):
     pitch_rad: Finite
     depth_m: Finite
     roll_rad: Finite = 0.0
+    made_ms: Finite | None = Field(default=None, gt=0.0, description=MADE_MS_DOC)
 
     def as_list(self) -> list[float]:
         return [self.yaw_rad, self.pitch_rad, self.depth_m, self.roll_rad]
@@ -36,6 +45,7 @@ class PivotNudge(Message):
     d_pitch_rad: Finite = Field(default=0.0, ge=-0.2, le=0.2)
     d_depth_m: Finite = Field(default=0.0, ge=-0.02, le=0.02)
     d_roll_rad: Finite = Field(default=0.0, ge=-0.2, le=0.2)
+    made_ms: Finite | None = Field(default=None, gt=0.0, description=MADE_MS_DOC)
 
     def as_list(self) -> list[float]:
         return [self.d_yaw_rad, self.d_pitch_rad, self.d_depth_m, self.d_roll_rad]
@@ -56,6 +66,7 @@ class PivotRate(Message):
     depth_m_s: Finite = 0.0
     roll_rad_s: Finite = 0.0
     dt_s: Finite = Field(gt=0.0, le=RATE_DT_MAX_S)
+    made_ms: Finite | None = Field(default=None, gt=0.0, description=MADE_MS_DOC)
 
     def as_list(self) -> list[float]:
         return [self.yaw_rad_s, self.pitch_rad_s, self.depth_m_s, self.roll_rad_s]
@@ -152,6 +163,17 @@ class RobotStats(Message):
     pages: int | None = Field(description="Pages open on its viewer (null: no viewer).")
     stream_max_gap_s: Finite = Field(description="Largest gap between consecutive pivot messages, s.")
     robot_timing: Timing | None = Field(description="The robot's newest loop timing.")
+    input_to_applied: LatencyStats | None = Field(
+        default=None,
+        description="Pivot inputs that carried made_ms: made (browser or client wall clock) to taken by "
+        "the robot for its next tick, over the last 10 s, as the robot measured them (null: none).",
+    )
+    robot_to_scene: LatencyStats | None = Field(
+        default=None,
+        description="Age of the robot state the scene drew, when it drew it (robot stamp mapped to "
+        "wall clock by the robot's timing.wall_ns), over the last 10 s (null: no viewer or no stamps).",
+    )
+    latency_warning: str = Field(default="", description="Why a latency is past 100 ms ('' if none).")
     dropped: dict[str, int] = Field(
         description="Messages under pneuma/<id>/ dropped, per reason: unknown_key (not in the wire "
         "schema's key table), too_large, too_deep (bytes or JSON nesting over the bound, unread), "

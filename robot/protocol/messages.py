@@ -159,8 +159,25 @@ class LoopTiming(Message):
     """The loop cannot keep up (its events: ``loop_behind`` when it falls behind, ``loop_recovered``)."""
 
 
+class LatencyStats(Message):
+    """Latencies over a recent window (docs/console.md, "Latency")."""
+
+    p50_s: Finite
+    p99_s: Finite
+    max_s: Finite
+    count: int = Field(ge=0, description="Samples in the window.")
+    window_s: Finite = Field(description="How far back the window reaches, s.")
+
+
 class Timing(LoopTiming, Published):
     """``timing``: the loop's :class:`LoopTiming`, published at a few Hz."""
+
+    wall_ns: int | None = None
+    """The robot's wall clock (ns since the Unix epoch) at ``stamp``, to within a loop period:
+    how a reader maps the robot's stamps to wall-clock time (the console's robot-to-scene age)."""
+    servo_latency: LatencyStats | None = None
+    """``pivot/servo_jp`` setpoints that carried ``made_ns``: from when they were made (a browser's or
+    a client's wall clock) to when the robot took them for its next tick, over the last 10 s."""
 
 
 class Event(Published):
@@ -228,6 +245,9 @@ MAX_SEQ = 2**53 - 1
 class ServoPivot(Message):
     seq: int = Field(ge=0, le=MAX_SEQ)
     position: list[Finite] = Field(min_length=4, max_length=4, description="[yaw, pitch, depth, roll]")
+    made_ns: int | None = Field(default=None, ge=0, le=2**63 - 1)
+    """When the operator made this target (wall clock, ns since the Unix epoch, where it was made):
+    the robot times each new one to when it took it (``timing``'s ``servo_latency``)."""
 
 
 class ModeCmd(Message):

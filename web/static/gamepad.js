@@ -112,6 +112,7 @@
     state.lastS = now;
     if (!Object.values(body).some((v) => v !== 0)) return; // sticks at rest: the setpoint holds
     body.dt_s = dt;
+    body.made_ms = performance.timeOrigin + performance.now(); // wall clock, ms: latency in view
     state.inflight = true;
     post("/rate", body)
       .then((ok) => {

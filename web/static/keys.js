@@ -49,7 +49,8 @@
         PageDown: { d_depth_m: -k * 0.002 },
       }[ev.key];
       if (nudge) {
-        post("/nudge", nudge);
+        // when it was made, wall clock in ms: the console shows input-to-applied latency
+        post("/nudge", { ...nudge, made_ms: performance.timeOrigin + performance.now() });
         ev.preventDefault();
         ev.stopPropagation();
       }
