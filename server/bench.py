@@ -5,12 +5,17 @@ Starts ``pneuma up`` as a user would (its own PNEUMA_HOME and ports) and reports
 - ``api_state_ms`` and ``api_command_ms``: GET state and a command (enable) through the HTTP API;
 - ``scene_hz``: frames the scene sends per second (the bar: 30 Hz);
 - ``monitor_slowdown``: the robot's p99 loop lateness and the scene rate with ``monitors`` stream
-  clients reading state at 20 Hz, as ratios to none (a slow monitor must not slow the robot).
+  clients reading state at 20 Hz, as ratios to none (a slow monitor must not slow the robot);
+- ``input_to_applied_p99_ms``: with the monitors on, pivot targets put through the HTTP API at 50 Hz
+  (as a gamepad page posts), each stamped ``made_ms`` by the client: made to taken by the robot, as
+  the robot measured it (``/api/stats``), and the scene's ``robot_to_scene`` age meanwhile (the bar:
+  20 ms input-to-applied; docs/console.md, "Latency"). No browser: the HTTP client's figure.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import socket
@@ -42,6 +47,11 @@ class ConsoleBench:
     robot_p99_lateness_ms: float
     robot_p99_lateness_with_monitors_ms: float
     monitors: int
+    input_to_applied_p50_ms: float = math.nan
+    input_to_applied_p99_ms: float = math.nan
+    robot_to_scene_p50_ms: float = math.nan
+    robot_to_scene_p99_ms: float = math.nan
+    latency_samples: int = 0
     ready_samples: list[float] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
@@ -116,6 +126,40 @@ def _monitors(up: Up, n: int, stop: threading.Event) -> list[threading.Thread]:
     return threads
 
 
+LATENCY_PUT_HZ = 50.0
+"""How often the latency phase puts a pivot target: a gamepad page's poll rate."""
+
+
+def _latency(up: Up, window_s: float, out: Any) -> dict[str, Any]:
+    """Home, register the RCM, pivot; put targets at :data:`LATENCY_PUT_HZ` (a 2 deg yaw sinusoid at
+    100 mm) for ``window_s``; the console's latency figures in ms (NaN where it has none)."""
+    from pneuma.robot.client.http_client import ConsoleRobot
+
+    arm = ConsoleRobot(up.base, up.token)
+    arm.take_control()
+    arm.home(timeout_s=60)
+    arm.register_rcm(wait_still_s=30)
+    arm.set_mode("pivot")
+    out(f"  putting pivot targets at {LATENCY_PUT_HZ:g} Hz for {window_s:g} s")
+    t0 = next_put = time.monotonic()
+    while (now := time.monotonic()) - t0 < window_s:
+        arm.servo_pivot(math.radians(2.0) * math.sin(2 * math.pi * 0.5 * (now - t0)), 0.0, 0.10)
+        next_put += 1.0 / LATENCY_PUT_HZ
+        time.sleep(max(0.0, next_put - time.monotonic()))
+    time.sleep(0.3)  # the robot's timing (10 Hz) carries the last of them
+    stats = up.call("GET", "/api/stats")["robots"]["arm1"]
+    arm.set_mode("hold")
+    nan = {"p50_s": math.nan, "p99_s": math.nan, "count": 0}
+    applied, scene = stats.get("input_to_applied") or nan, stats.get("robot_to_scene") or nan
+    return {
+        "input_to_applied_p50_ms": 1e3 * applied["p50_s"],
+        "input_to_applied_p99_ms": 1e3 * applied["p99_s"],
+        "robot_to_scene_p50_ms": 1e3 * scene["p50_s"],
+        "robot_to_scene_p99_ms": 1e3 * scene["p99_s"],
+        "latency_samples": applied["count"],
+    }
+
+
 def run(repeats: int = 3, window_s: float = 5.0, monitors: int = 8, out: Any = print) -> ConsoleBench:
     ready = []
     with tempfile.TemporaryDirectory(prefix="pneuma-bench-") as home:
@@ -146,6 +190,7 @@ def run(repeats: int = 3, window_s: float = 5.0, monitors: int = 8, out: Any = p
             out(f"  ... and with {monitors} monitors streaming state")
             time.sleep(1.0)
             hz1, late1 = _scene_hz(up, window_s)
+            latency = _latency(up, window_s, out)
             stop.set()
             for th in threads:
                 th.join(timeout=6)
@@ -163,5 +208,6 @@ def run(repeats: int = 3, window_s: float = 5.0, monitors: int = 8, out: Any = p
         robot_p99_lateness_ms=late0,
         robot_p99_lateness_with_monitors_ms=late1,
         monitors=monitors,
+        **latency,
         ready_samples=ready,
     )

@@ -79,6 +79,15 @@ def _console(args: argparse.Namespace) -> int:
         f"robot_p99_ms     {r.robot_p99_lateness_ms:8.2f} ms loop lateness "
         f"({r.robot_p99_lateness_with_monitors_ms:.2f} with {r.monitors} monitors: x{ratio:.2f})"
     )
+    print(
+        f"input_p99_ms     {r.input_to_applied_p99_ms:8.2f} ms HTTP client input to applied by the robot, "
+        f"with {r.monitors} monitors (p50 {r.input_to_applied_p50_ms:.2f}, {r.latency_samples} inputs; "
+        "target 20 ms)"
+    )
+    print(
+        f"scene_age_p99_ms {r.robot_to_scene_p99_ms:8.2f} ms robot state to scene frame "
+        f"(p50 {r.robot_to_scene_p50_ms:.2f})"
+    )
     return 0
 
 

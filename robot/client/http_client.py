@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 import urllib.error
 import urllib.parse
 import urllib.request
@@ -27,8 +28,12 @@ ROUTES: dict[str, tuple[str, str]] = {
 
 
 class ConsoleRobot(Robot):
-    def __init__(self, url: str, token: str, robot_id: str = "arm1") -> None:
+    def __init__(self, url: str, token: str, robot_id: str = "arm1", stamp_made: bool = True) -> None:
+        """``stamp_made``: send each pivot target with ``made_ms``, this host's wall clock when it
+        was made (the console shows input-to-applied latency; it refuses a clock 0.5 s ahead or
+        5 s behind its own: False on a host whose clock is not kept)."""
         P.check_robot_id(robot_id)
+        self.stamp_made = stamp_made
         parsed = urllib.parse.urlparse(url)
         if parsed.scheme not in ("http", "https") or not parsed.netloc:
             raise ClientError(f"console URL {url!r}: expected http(s)://HOST:PORT")
@@ -74,6 +79,8 @@ class ConsoleRobot(Robot):
 
     def servo_pivot(self, yaw_rad: float, pitch_rad: float, depth_m: float, roll_rad: float = 0.0) -> None:
         body = {"yaw_rad": yaw_rad, "pitch_rad": pitch_rad, "depth_m": depth_m, "roll_rad": roll_rad}
+        if self.stamp_made:
+            body["made_ms"] = time.time() * 1e3
         self._request("PUT", "/pivot", body, "pivot")
 
     def view(self) -> P.RobotStateView:
