@@ -9,11 +9,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import pytest
+from conftest import ROBOT, Stack
 from pneuma.robot import protocol as P  # noqa: N812
 from pneuma.robot.node.latency import LatencyWindow
 from pneuma.server.latency import LatencyLine, latencies, made_ns_from_ms, observe_drawn
 
 NOW_NS = 1_800_000_000_000_000_000
+BASE = f"/api/robots/{ROBOT}"
 
 
 def timing(servo: P.LatencyStats | None, stamp: float = 10.0, wall_ns: int | None = None) -> P.Timing:
@@ -80,6 +82,20 @@ def test_a_made_ms_that_is_not_a_positive_finite_number_is_a_validation_error() 
     for bad in ('"soon"', "-1", "0", "1e400"):
         with pytest.raises(P.ProtocolError, match="made_ms"):
             P.decode_inbound(P.PivotRate, f'{{"dt_s": 0.02, "made_ms": {bad}}}'.encode())
+
+
+def test_the_api_refuses_a_future_or_malformed_made_ms_with_422_and_takes_a_current_one(clean: Stack) -> None:
+    s = clean
+    assert s.call("POST", f"{BASE}/lease", {"takeover": False}, who="alice").status == 200
+    target = {"yaw_rad": 0.0, "pitch_rad": 0.0, "depth_m": 0.08}
+    r = s.call("PUT", f"{BASE}/pivot", {**target, "made_ms": time.time() * 1e3 + 60_000}, who="alice")
+    assert r.status == 422, r.body
+    assert "made_ms" in r.body["detail"] and "valid is from 5 s before to 0.5 s after" in r.body["detail"]
+    rate = {"dt_s": 0.02, "yaw_rad_s": 0.1, "made_ms": "soon"}
+    r = s.call("POST", f"{BASE}/pivot/rate", rate, who="alice")
+    assert r.status == 422 and "made_ms" in str(r.body["detail"]), r.body
+    r = s.call("PUT", f"{BASE}/pivot", {**target, "made_ms": time.time() * 1e3}, who="alice")
+    assert r.status == 409 and "pivot mode" in r.body["detail"], "past the made_ms check: not pivoting"
 
 
 # ------------------------------------------------------------------------------------ stats
