@@ -133,6 +133,7 @@ LATENCY_PUT_HZ = 50.0
 def _latency(up: Up, window_s: float, out: Any) -> dict[str, Any]:
     """Home, register the RCM, pivot; put targets at :data:`LATENCY_PUT_HZ` (a 2 deg yaw sinusoid at
     100 mm) for ``window_s``; the console's latency figures in ms (NaN where it has none)."""
+    from pneuma.robot.client.base import RobotRefusedError
     from pneuma.robot.client.http_client import ConsoleRobot
 
     arm = ConsoleRobot(up.base, up.token)
@@ -143,7 +144,11 @@ def _latency(up: Up, window_s: float, out: Any) -> dict[str, Any]:
     out(f"  putting pivot targets at {LATENCY_PUT_HZ:g} Hz for {window_s:g} s")
     t0 = next_put = time.monotonic()
     while (now := time.monotonic()) - t0 < window_s:
-        arm.servo_pivot(math.radians(2.0) * math.sin(2 * math.pi * 0.5 * (now - t0)), 0.0, 0.10)
+        try:
+            arm.servo_pivot(math.radians(2.0) * math.sin(2 * math.pi * 0.5 * (now - t0)), 0.0, 0.10)
+        except RobotRefusedError as exc:  # the robot left pivot mode (a stalled stream): enter again
+            out(f"  pivot target refused ({exc}); pivot mode again")
+            arm.set_mode("pivot")
         next_put += 1.0 / LATENCY_PUT_HZ
         time.sleep(max(0.0, next_put - time.monotonic()))
     time.sleep(0.3)  # the robot's timing (10 Hz) carries the last of them
