@@ -151,6 +151,13 @@ def test_the_deadman_gates_the_sticks(context: BrowserContext, clean: Stack) -> 
     holds(s, "stick right without the deadman", lambda: set_pad(page, deadman=False, axes=(1.0, 0, 0, 0)))
 
     drives_yaw(page, s, 1.0)
+
+    # the page's rates carry made_ms: the robot times them, and /api/stats shows it (latency in view)
+    def applied() -> dict | None:
+        return s.call("GET", "/api/stats", who="carol").body["robots"][ROBOT]["input_to_applied"]
+
+    timed = eventually(applied, lambda: f"the page's rates timed by the robot: {applied()}", 10.0)
+    assert timed["count"] > 0 and 0.0 < timed["p50_s"] < 1.0, timed
     page.evaluate("() => { window.pneumaPad.buttons[7] = {pressed: true, touched: true, value: 0.8}; }")
     eventually(lambda: 0.8 in grips(s), lambda: f"RT at 0.8 grips: {grips(s)}", 20.0)
     holds(s, "deadman released", lambda: set_pad(page, deadman=False, axes=(1.0, 0, 0, 0)))
