@@ -22,12 +22,13 @@ def _poses(n: int = 100) -> np.ndarray:
     return np.random.default_rng(7).uniform(lim.q_min_rad, lim.q_max_rad, (n, 6))
 
 
-def _reference(q, qd, force, guiding, rcm):
-    """J^T f from the model's forward kinematics and point Jacobian (numpy)."""
+def _reference(q, qd, force, guiding, rcm, grip_m=0.0):
+    """J^T f from the model's forward kinematics and point Jacobian (numpy); the hand holds the
+    shaft ``grip_m`` behind the tip."""
     pose = am.forward(q)
     tau = np.zeros(6)
     if guiding:
-        J = am.point_jacobian(pose, pose.p_base_tip)
+        J = am.point_jacobian(pose, pose.p_base_tip - grip_m * pose.R_base_tip[:, 1])
         tau += J.T @ (force - HAND_DAMPING_N_S_PER_M * (J @ qd))
     axis = pose.R_base_tip[:, 1]
     closest = pose.p_base_tip + float(np.dot(rcm - pose.p_base_tip, axis)) * axis
@@ -49,8 +50,8 @@ def test_frames_core_is_the_forward_kinematics() -> None:
         np.testing.assert_allclose(out[9], pose.R_base_tip[:, 1], atol=1e-14)
 
 
-@pytest.mark.parametrize("guiding", [False, True])
-def test_wall_and_hand_torques_are_j_transpose_f(guiding: bool) -> None:
+@pytest.mark.parametrize(("guiding", "grip_m"), [(False, 0.0), (True, 0.0), (True, 0.35)])
+def test_wall_and_hand_torques_are_j_transpose_f(guiding: bool, grip_m: float) -> None:
     rng = np.random.default_rng(3)
     S = np.zeros((6, 11))
     frames = np.zeros((am.FRAME_ROWS, 3))
@@ -61,9 +62,9 @@ def test_wall_and_hand_torques_are_j_transpose_f(guiding: bool) -> None:
         S[0, :6], S[1, :6] = q, qd
         ext, wall = np.full(11, 7.0), np.zeros(3)
         kernel.arm_external(
-            S, GEOMETRY, force, HAND_DAMPING_N_S_PER_M, guiding, True, rcm, WALL_K, frames, ext, wall
+            S, GEOMETRY, force, HAND_DAMPING_N_S_PER_M, grip_m, guiding, True, rcm, WALL_K, frames, ext, wall
         )
-        tau, wall_ref = _reference(q, qd, force, guiding, rcm)
+        tau, wall_ref = _reference(q, qd, force, guiding, rcm, grip_m)
         np.testing.assert_allclose(ext[:6], tau, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(wall, wall_ref, rtol=1e-12, atol=1e-12)
         assert np.all(ext[6:] == 7.0)  # the other actuators' entries are not the arm's
