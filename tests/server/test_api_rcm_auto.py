@@ -22,10 +22,11 @@ def leased(clean: Stack) -> Iterator[Stack]:
 def test_auto_registration_is_refused_with_the_reason_and_unknown_methods_are_422(leased: Stack) -> None:
     s = leased
     assert s.call("POST", f"{BASE}/enable", who="alice").status == 200
+    before = s.state()["rcm_m"]  # an earlier test on this shared robot may have registered one
     r = s.call("POST", f"{BASE}/rcm/register", {"method": "auto"}, who="alice")
     assert r.status == 409, r.body
     assert "shaft lines" in r.body["detail"] and "guide" in r.body["detail"], r.body
-    assert s.state()["rcm_m"] is None
+    assert s.state()["rcm_m"] == before, "a refused registration leaves the RCM as it was"
     r = s.call("POST", f"{BASE}/rcm/register", {"method": "laser"}, who="alice")
     assert r.status == 422, r.body
     assert "tip" in str(r.body) and "auto" in str(r.body)

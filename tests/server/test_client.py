@@ -393,9 +393,11 @@ def test_wait_for_times_out_naming_what_it_waited_for(arm: Robot) -> None:
     assert str(exc.value).startswith("waited 0.3 s for the moon to rise; the robot is DISABLED in hold, ")
     with pytest.raises(WaitTimeoutError, match=r"^waited 0\.3 s for state PAUSED; the robot is DISABLED"):
         arm.wait_state("PAUSED", 0.3)
-    # a condition on a field the robot does not show is not met (it does not raise)
+    # a condition on a field the robot may not show yet (the pivot pose needs a registered RCM,
+    # which an earlier test on this shared robot may or may not have left) is not met: its
+    # IndexError does not escape, and a yaw past 5 rad is never reached either way
     with pytest.raises(WaitTimeoutError, match="a pivot pose"):
-        arm.wait_for(lambda v: v.pivot_measured[0] > 0, 0.2, "a pivot pose")
+        arm.wait_for(lambda v: (v.pivot_measured or [])[0] > 5.0, 0.2, "a pivot pose")
 
 
 # --------------------------------------------------------------------------------------- pivot

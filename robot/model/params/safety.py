@@ -41,16 +41,17 @@ class SafetyParams:
     )
     insertion_accel_m_per_s2: float = param(0.2, "the depth setpoint accelerates at most this much")
     rcm_slow_error_m: float = param(
-        4.0e-3,
+        6.0e-3,
         "in pivot mode, a shaft measured this far from the RCM slows the pivot setpoint (down to "
-        "rcm_slow_floor_1 of its rate limits at rcm_hold_error_m): a trocar in the abdominal wall "
-        "gives a few millimetres, and the joint cascades hold the shaft within 1-2 mm rms at the "
-        "paper's motion (seed 002 4.3); more means the motion is faster than the arm can follow",
+        "rcm_slow_floor_1 of its rate limits at rcm_hold_error_m): above what the robot leaves at "
+        "the paper's motion (seed 002 4.3, 15 deg at 0.2 Hz: 1.1-1.7 mm rms, 5-6 mm at the "
+        "start-up and the turns over draws 0-4), so it acts only on motions faster than the arm "
+        "can follow about its RCM (0.3 Hz: 13-16 mm)",
     )
     rcm_hold_error_m: float = param(
-        8.0e-3,
-        "... and this far holds it where it is, with an event, once per excursion: twice the slowing "
-        "bound, a fraction of the 10-12 mm port a laparoscopic trocar makes in the wall",
+        12.0e-3,
+        "... and this far holds it where it is, with an event, once per excursion: the 10-12 mm "
+        "port a laparoscopic trocar makes in the abdominal wall",
     )
     rcm_slow_floor_1: float = param(
         0.2, "the pivot setpoint slows to no less than this share of its rate limits (to be able to go back)"
