@@ -213,6 +213,25 @@ START_UP_S = 1.0
 """The sinusoids start at full speed; their first second (the start-up transient) is scored apart."""
 
 
+def move_and_hold(
+    sup: Supervisor, q_goal: np.ndarray, progress: Progress, settle_s: float = SETTLE_S
+) -> None:
+    """The arm brought through its joint stream to ``q_goal`` (a smooth move within the joints'
+    speed and acceleration limits), ``settle_s`` more in joint mode, then hold mode."""
+    check(sup.set_mode(Mode.JOINT), "joint mode")
+    start = sup.arm.q_cmd.copy()
+    move_s = _move_time_s(sup, start, q_goal)
+    t0 = sup.time_s
+    run(
+        sup,
+        move_s + settle_s,
+        lambda t: _servo(sup, _smooth(start, q_goal, (t - t0) / move_s)),
+        _noop,
+        progress,
+    )
+    check(sup.set_mode(Mode.HOLD), "hold mode")
+
+
 def _register_at_trocar(sup: Supervisor, progress: Progress) -> np.ndarray:
     """Seed 002 2.3: the tool tip brought to the trocar point and registered as the RCM there. The
     trocar is :func:`pivot.default_rcm` (where the shaft of the nominal pivot pose enters); the arm
@@ -224,19 +243,9 @@ def _register_at_trocar(sup: Supervisor, progress: Progress) -> np.ndarray:
     if not sol.ik.reachable:
         raise RobotRefusedError(f"the tip cannot reach the trocar point: {sol.ik.reason}")
     q_at = sol.ik.joints_rad
-    check(sup.set_mode(Mode.JOINT), "joint mode")
-    start = sup.arm.q_cmd.copy()
-    move_s = _move_time_s(sup, start, q_at)
-    t0 = sup.time_s
-    run(
-        sup,
-        move_s + SETTLE_S,
-        lambda t: _servo(sup, _smooth(start, q_at, (t - t0) / move_s)),
-        _noop,
-        progress,
-    )
-    check(sup.set_mode(Mode.HOLD), "hold mode")
-    while not sup.register_allowed().ok and sup.time_s - t0 < move_s + SETTLE_S + 3.0:
+    move_and_hold(sup, q_at, progress)
+    deadline_s = sup.time_s + 3.0
+    while not sup.register_allowed().ok and sup.time_s < deadline_s:
         run(sup, sup.dt_s, _noop, _noop, _noop)
     check(sup.register_rcm(), "registering the RCM")
     return q_at

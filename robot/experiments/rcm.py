@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pneuma.robot.experiments.arm import _move_time_s, _noop, _servo, _smooth, _sub
+from pneuma.robot.experiments.arm import _noop, _sub, move_and_hold
 from pneuma.robot.experiments.rig import MISMATCH, RobotRefusedError, check, plant_of, run, supervisor
 from pneuma.robot.experiments.spec import Experiment, Outcome, Param, Progress
 from pneuma.robot.io import SimControls
@@ -48,19 +48,7 @@ def insert_through_trocar(
     sol = pv.solve(trocar, pose, sup.p)
     if not sol.ik.reachable:
         raise RobotRefusedError(f"the tool cannot pass the trocar at {trocar}: {sol.ik.reason}")
-    q_at = sol.ik.joints_rad
-    check(sup.set_mode(Mode.JOINT), "joint mode")
-    start = sup.arm.q_cmd.copy()
-    move_s = _move_time_s(sup, start, q_at)
-    t0 = sup.time_s
-    run(
-        sup,
-        move_s + SETTLE_S,
-        lambda t: _servo(sup, _smooth(start, q_at, (t - t0) / move_s)),
-        _noop,
-        progress,
-    )
-    check(sup.set_mode(Mode.HOLD), "hold mode")
+    move_and_hold(sup, sol.ik.joints_rad, progress, SETTLE_S)
     if isinstance(sup.io, SimControls):
         sup.io.set_trocar(trocar)
     run(sup, SETTLE_S, _noop, _noop, _noop)
