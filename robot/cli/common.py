@@ -16,7 +16,7 @@ import signal
 import sys
 import threading
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from pneuma.robot.errors import ParameterError
 
@@ -44,7 +44,22 @@ carries a target (inside the limits, approached at the pivot rate limit), not a 
 holds the arm where it is."""
 
 
+_SAY = threading.Lock()
+
+
+def say(text: str, stream: TextIO | None = None) -> None:
+    """``text`` and its newline in one write, flushed: with Python unbuffered (``-u``,
+    ``PYTHONUNBUFFERED``) ``print`` writes the two apart, and a line another thread prints to the
+    other stream of the same pipe lands between them (a URL a script reads then runs on)."""
+    out = sys.stdout if stream is None else stream
+    with _SAY:
+        out.write(text + "\n")
+        out.flush()
+
+
 # ------------------------------------------------------------------------------------- options
+
+
 def finite_float(text: str) -> float:
     """An argparse type: a float that is neither NaN nor infinite; a usage error otherwise."""
     try:

@@ -22,6 +22,7 @@ from pneuma.robot.cli.common import (
     check_port,
     check_stop,
     endpoint_host_port,
+    say,
 )
 from pneuma.robot.errors import ParameterError
 
@@ -51,7 +52,7 @@ class Child:
             self.lines.append(line)
             if ": ready" in line:
                 self.ready.set()
-            print(f"[{self.name}] {line}", file=sys.stderr, flush=True)
+            say(f"[{self.name}] {line}", sys.stderr)
 
     def wait_ready(self, deadline: float) -> None:
         while not self.ready.wait(0.05):
@@ -93,8 +94,8 @@ class Stack:
 
     def print_urls(self) -> None:
         """The operator and monitor URLs on stdout, one a line, as scripts read them."""
-        print(f"operator: {self.operator_url}", flush=True)
-        print(f"monitor: {self.monitor_url}", flush=True)
+        say(f"operator: {self.operator_url}")
+        say(f"monitor: {self.monitor_url}")
 
     def check(self) -> None:
         for c in self.children:

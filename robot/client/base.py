@@ -223,7 +223,11 @@ class Robot(ABC):
         until the measured pivot is within tolerance (``wait``)."""
         if not duration_s > 0:
             raise ClientError(f"duration_s must be > 0, got {duration_s}")
-        start = self.pivot_now()
+        # where the robot is may sit a hair outside its setpoint limits (a tip that settled 0.2 mm
+        # behind the RCM just registered at it): the move starts from the nearest pose inside them
+        lim = self.info().pivot_limits
+        box = (lim.yaw_rad, lim.pitch_rad, lim.depth_m, lim.roll_rad)
+        start = [min(max(a, lo), hi) for a, (lo, hi) in zip(self.pivot_now(), box, strict=True)]
         goal = [yaw_rad, pitch_rad, depth_m, roll_rad]
         t0 = time.monotonic()
         period = 1.0 / MOVE_RATE_HZ

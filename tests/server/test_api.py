@@ -628,7 +628,10 @@ def test_openapi_lists_the_contract_paths(stack: Stack) -> None:
     pivot_body = paths[f"{rid}/pivot"]["put"]["requestBody"]["content"]["application/json"]["schema"]
     assert pivot_body["$ref"].endswith("/PivotSetpoint")
     schemas = r.body["components"]["schemas"]
-    assert set(schemas["PivotSetpoint"]["properties"]) == {"yaw_rad", "pitch_rad", "depth_m", "roll_rad"}
+    pivot_fields = set(schemas["PivotSetpoint"]["properties"])
+    assert pivot_fields == {"yaw_rad", "pitch_rad", "depth_m", "roll_rad", "made_ms"}
+    required = set(schemas["PivotSetpoint"]["required"])
+    assert required == {"yaw_rad", "pitch_rad", "depth_m"}, "roll and made_ms are optional"
     assert not [p for p in paths if not p.startswith("/api/")], "only the API is documented"
 
 
