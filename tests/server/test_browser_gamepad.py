@@ -121,7 +121,10 @@ def press(page: Page, axes: tuple[float, float, float, float]) -> None:
 def drives_yaw(page: Page, s: Stack, stick_x: float) -> None:
     """A fresh press of the deadman with the left stick at ``stick_x`` moves the yaw target the
     other way (stick right is right on the screen: -yaw, as the right arrow key), and nothing else.
-    A tripped watchdog (the robot in hold, the page refused) is set up again and pressed anew."""
+    A tripped watchdog (the robot in hold, the page refused) is set up again and pressed anew. The
+    page is brought to the front first: in a browser other tests have used, a page behind another
+    is hidden and unfocused for real, which the script rightly takes as a stop."""
+    page.bring_to_front()
     t0 = [pivoting(s)]
     press(page, (stick_x, 0, 0, 0))
 
