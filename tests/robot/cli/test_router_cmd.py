@@ -6,69 +6,23 @@ certificate and sees its state; ``pneuma record`` with the monitor's certificate
 from __future__ import annotations
 
 import os
-import queue
 import socket
 import subprocess
-import sys
-import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from _pneuma_proc import PNEUMA, Proc
 from pneuma.robot.client import connect
 from pneuma.robot.recording.reader import read_recording
 
-READY_TIMEOUT_S = 60.0
 """Generous: a robot process starts in 2-5 s, in 15-40 s on this loaded shared host."""
-PNEUMA = [sys.executable, "-m", "pneuma.robot.cli.main"]
 
 
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-class Proc:
-    """A ``pneuma`` process whose stdout lines are kept; ready once a line says ``ready``."""
-
-    def __init__(self, argv: list[str], env: dict[str, str]) -> None:
-        self.proc = subprocess.Popen(
-            [*PNEUMA, *argv], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
-        )
-        self.lines: queue.Queue[str | None] = queue.Queue()
-        self.seen: list[str] = []
-        threading.Thread(target=self._pump, daemon=True).start()
-
-    def _pump(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self.lines.put(line.rstrip("\n"))
-        self.lines.put(None)
-
-    def wait_for(self, word: str, timeout: float = READY_TIMEOUT_S) -> str:
-        deadline = time.monotonic() + timeout
-        while True:
-            left = deadline - time.monotonic()
-            assert left > 0, f"no {word!r} line within {timeout} s: {self.seen}"
-            try:
-                line = self.lines.get(timeout=left)
-            except queue.Empty:
-                continue
-            assert line is not None, f"exited ({self.proc.poll()}) before {word!r}: {self.seen}"
-            self.seen.append(line)
-            if word in line:
-                return line
-
-    def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
 
 
 @pytest.fixture(scope="module")

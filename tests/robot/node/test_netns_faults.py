@@ -17,7 +17,6 @@ import asyncio
 import contextlib
 import json
 import os
-import queue
 import shutil
 import socket
 import subprocess
@@ -30,10 +29,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
+from _pneuma_proc import PNEUMA, Proc
 
-READY_TIMEOUT_S = 60.0
 """Generous: a robot process starts in 2-5 s, in 15-40 s on a loaded shared host."""
-PNEUMA = [sys.executable, "-m", "pneuma.robot.cli.main"]
 TAG = f"pf{os.getpid() % 100000}"
 """Prefix of every namespace and veth made here (unique per run, at most 15 characters a name)."""
 NETS = {"r1": 1, "r2": 2, "mon": 3, "far": 4}
@@ -151,56 +149,11 @@ class FaultProxy:
 
 
 # ---------------------------------------------------------------------------- processes
-class Proc:
-    """A ``pneuma`` process (in namespace ``ns`` if given) whose output lines are kept."""
-
-    def __init__(self, argv: list[str], env: dict[str, str], ns: str | None = None) -> None:
-        prefix = ["ip", "netns", "exec", f"{TAG}{ns}"] if ns else []
-        self.proc = subprocess.Popen(
-            [*prefix, *PNEUMA, *argv], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
-        )
-        self.lines: queue.Queue[str | None] = queue.Queue()
-        self.seen: list[str] = []
-        threading.Thread(target=self._pump, daemon=True).start()
-
-    def _pump(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self.lines.put(line.rstrip("\n"))
-        self.lines.put(None)
-
-    def wait_for(self, word: str, timeout: float = READY_TIMEOUT_S) -> str:
-        deadline = time.monotonic() + timeout
-        while True:
-            left = deadline - time.monotonic()
-            assert left > 0, f"no {word!r} line within {timeout} s: {self.seen}"
-            try:
-                line = self.lines.get(timeout=left)
-            except queue.Empty:
-                continue
-            assert line is not None, f"exited ({self.proc.poll()}) before {word!r}: {self.seen}"
-            self.seen.append(line)
-            if word in line:
-                return line
-
-    def output(self, timeout: float = READY_TIMEOUT_S) -> str:
-        """Everything it printed, once it has exited."""
-        self.proc.wait(timeout)
-        while (line := self.lines.get(timeout=5)) is not None:
-            self.seen.append(line)
-        return "\n".join(self.seen)
-
-    def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+def in_ns(ns: str | None) -> list[str]:
+    """The prefix that runs a process in this module's namespace ``ns`` (none: the test's own)."""
+    return ["ip", "netns", "exec", f"{TAG}{ns}"] if ns else []
 
 
-# ------------------------------------------------------------------------------- the site
 def _netns_reason() -> str | None:
     """Why namespaces cannot be made here, or None."""
     if not hasattr(os, "geteuid") or os.geteuid() != 0:
@@ -291,7 +244,7 @@ class Site:
         out = Path(self.env["PNEUMA_HOME"]) / f"rec-{time.monotonic_ns()}.mcap"
         argv = ["record", "--id", "arm1", "--out", str(out), "--duration", str(seconds)]
         argv += ["--router", router or f"tcp/{_host(ns)}:{self.port}", "--certs", str(self.certs)]
-        return Proc(argv, self.env, ns)
+        return Proc(argv, self.env, in_ns(ns))
 
     def record(self, seconds: float) -> str:
         """``pneuma record`` of arm1 for ``seconds`` from namespace ``mon``; its output."""
@@ -345,7 +298,7 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Site]:
         via_proxy = f"tcp/{proxy.listen[0]}:{proxy.listen[1]}"
         for rid, ns, ep in (("arm1", "r1", via_proxy), ("arm2", "r2", f"tcp/{_host('r2')}:{port}")):
             argv = ["robot", "--id", rid, "--router", ep, "--certs", str(certs), "--servo-timeout-ms", "100"]
-            s.procs[rid] = Proc(argv, env, ns)
+            s.procs[rid] = Proc(argv, env, in_ns(ns))
         for rid in ("arm1", "arm2"):
             s.procs[rid].wait_for(": ready")
         from pneuma.robot.cli.stack import start_console
@@ -563,7 +516,7 @@ def test_a_remote_site_monitors_within_1_mbit_and_a_lan_recorder_records_150_hz_
     _sh("tc", "qdisc", "add", "dev", dev, "root", "tbf", "rate", "1mbit", "burst", "16kb", "latency", "100ms")
     far_port, upstream = _free_port(), f"tcp/{_host('far')}:{site.port}"
     argv = ["router", "--listen", f"tcp/127.0.0.1:{far_port}", "--connect", upstream]
-    remote = Proc([*argv, "--certs", str(site.certs)], site.env, "far")
+    remote = Proc([*argv, "--certs", str(site.certs)], site.env, in_ns("far"))
     try:
         banner = remote.wait_for(": ready")
         assert "a remote site's router" in banner and "as monitor" in banner, banner
