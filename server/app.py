@@ -46,6 +46,7 @@ from pneuma.server.console import (
     NotFoundError,
     pivot_rate_limits,
 )
+from pneuma.server.endoscope_api import add_endoscope_routes
 from pneuma.server.guard import CONSOLE_COOKIE, PAGE_COOKIE, WebGuard, bearer, page_token, viser_csp
 from pneuma.server.stats import console_stats
 from pneuma.server.viewer import PageIdentity, Viewer
@@ -122,6 +123,7 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
     )
 
     app.state.console = console
+    add_endoscope_routes(app, console, viewers, current_identity, READ, WRITE)  # server/endoscope_api.py
 
     # ---------------------------------------------------------------------------- errors
     @app.exception_handler(ConsoleError)

@@ -18,7 +18,9 @@ import numpy as np
 import zenoh
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.robot.model import pivot as pv
+from pneuma.robot.model.camera_frame import in_camera_frame
 from pneuma.robot.model.params import NOMINAL, PivotParams
+from pneuma.robot.model.rotations import Mat3
 from pneuma.robot.node.auth import CredentialRing
 from pneuma.server.access.audit import AuditLog
 from pneuma.server.access.lease import LeaseTable, Via
@@ -113,6 +115,9 @@ class Console:
         self.lease_listeners: list[Callable[[str, str | None, str | None], None]] = []
         self.recordings = Recordings(session, recordings_dir, audit, clock)
         self.public_url = ""
+        self.input_frames: dict[str, Callable[[str], Mat3 | None]] = {}
+        """Per robot: the camera frame an operator's page inputs (keys, pad: via ``browser``) act in, by
+        the operator's name; None is the base frame's pivot (the endoscope view, server/endoscope.py)."""
         """The console's address as users reach it, for the links it hands out."""
         self._stop = threading.Event()
         self._ticker = threading.Thread(target=self._tick_loop, name="pneuma-leases", daemon=True)
@@ -277,10 +282,20 @@ class Console:
         return self.state_view(robot_id)
 
     def nudge_pivot(
-        self, who: Identity, robot_id: str, delta: list[float], via: Via, made_ms: float | None = None
+        self,
+        who: Identity,
+        robot_id: str,
+        delta: list[float],
+        via: Via,
+        made_ms: float | None = None,
+        frame: Mat3 | None = None,
+        step_limits: list[float] | None = None,
     ) -> P.RobotStateView:
         """Move the pivot target by ``delta`` from where it is (or from the measured pivot);
-        ``made_ms``: when the operator made the input (wall clock, ms; as ``PivotRate.made_ms``)."""
+        ``made_ms``: when the operator made the input (wall clock, ms; as ``PivotRate.made_ms``);
+        ``frame``: R_base_cam of the camera the input acts in (a page's: :attr:`input_frames`),
+        ``delta`` then read as right, up and in of the picture (robot/model/camera_frame.py), scaled
+        whole into ``step_limits`` if given."""
         link = self.link(robot_id)
         self._require_operator(who, robot_id, "pivot", via)  # role and lease before the robot's pose
         lease = self.leases.check(robot_id, who.name)
@@ -293,14 +308,23 @@ class Console:
             if pm is None:
                 raise ConflictError("no pivot pose yet: register the RCM and enter pivot mode")
             base = pm.position
-        new = [b + d for b, d in zip(base, delta, strict=True)]
         limits = pivot_params(link.info)
+        frames = self.input_frames.get(robot_id)
+        if frame is None and via == "browser" and frames is not None:
+            frame = frames(who.name)
+        if frame is not None:
+            at = pv.PivotPose.from_array(base)
+            delta = in_camera_frame(delta, at, frame, limits.depth_range_m[0], step_limits)
+        new = [b + d for b, d in zip(base, delta, strict=True)]
         new = clamp_pivot(new, limits)
         return self.set_pivot(who, robot_id, _setpoint(new, made_ms), via)
 
-    def rate_pivot(self, who: Identity, robot_id: str, rate: P.PivotRate, via: Via) -> P.RobotStateView:
+    def rate_pivot(
+        self, who: Identity, robot_id: str, rate: P.PivotRate, via: Via, frame: Mat3 | None = None
+    ) -> P.RobotStateView:
         """Move the pivot target at ``rate`` for ``rate.dt_s`` (a gamepad's stick): each rate within
-        the robot's pivot speed limits (422 past them), then a nudge by rate x dt."""
+        the robot's pivot speed limits (422 past them), then a nudge by rate x dt (in ``frame``, the
+        camera's, if given: still within the speed limits)."""
         bad = [
             f"{name} {v:g} is past the limit: valid is [-{top:g}, {top:g}]"
             for name, v, top in zip(PIVOT_RATE_NAMES, rate.as_list(), pivot_rate_limits(), strict=True)
@@ -311,7 +335,8 @@ class Console:
             self.audit.append(who.name, robot_id, "pivot", False, why, payload=rate.model_dump(), via=via)
             raise InvalidError(why)
         delta = [v * rate.dt_s for v in rate.as_list()]
-        return self.nudge_pivot(who, robot_id, delta, via, rate.made_ms)
+        steps = [top * rate.dt_s for top in pivot_rate_limits()]
+        return self.nudge_pivot(who, robot_id, delta, via, rate.made_ms, frame, steps)
 
     # ---------------------------------------------------------------------------- recording
     def recording_status(self, robot_id: str, who: Identity | None = None) -> P.RecordingStatus:

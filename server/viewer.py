@@ -21,15 +21,12 @@ import viser
 from pneuma.server.access.tokens import Identity, Role
 from pneuma.server.bridge import RobotLink
 from pneuma.server.console import Console
+from pneuma.server.endoscope import Endoscope, overview_camera
 from pneuma.server.panel import OperatorPanel, RefreshLoop, ReplayPanel
 from pneuma.server.scene import RobotScene
 
 NotifyColor = Literal["red", "yellow", "orange", "blue", "green", "gray"]
 NONCE_TTL_S = 30.0
-CAMERA_POSITION_M = (0.95, 0.05, 0.35)
-"""From the side and above the arm, ..."""
-CAMERA_LOOK_AT_M = (0.0, 0.5, -0.15)
-"""... looking at the middle of its reach (the shoulder to the default RCM)."""
 
 
 @dataclass(frozen=True)
@@ -47,9 +44,9 @@ class Viewer:
         self.port = self.server.get_port()
         self.server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
         cam = self.server.initial_camera
-        cam.position = CAMERA_POSITION_M
-        cam.look_at = CAMERA_LOOK_AT_M
+        cam.position, cam.look_at = overview_camera()  # from the side and above, the arm framed
         self.scene = RobotScene(self.server, link)
+        self.endoscope = Endoscope(console, link)
         self._expected: dict[str, tuple[float, PageIdentity]] = {}
         self._lock = threading.Lock()
         self.panels: dict[int, OperatorPanel | ReplayPanel] = {}
@@ -59,6 +56,7 @@ class Viewer:
         self.refresher = RefreshLoop(lambda: list(self.panels.values()))
         self.scene.start()
         self.refresher.start()
+        self.endoscope.start()
         self._html: bytes | None = None
 
     # ----------------------------------------------------------------------------- identity
@@ -96,8 +94,12 @@ class Viewer:
             )
         else:
             client.gui.add_markdown("*Monitor view: watching only.*", order=5)
+        panel = self.panels.get(client.client_id)
+        operator = panel if isinstance(panel, OperatorPanel) else None
+        self.endoscope.page_opened(client, page.who, operator is not None, operator and operator.target)
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        self.endoscope.page_closed(client.client_id)
         panel = self.panels.pop(client.client_id, None)
         if panel is not None:
             panel.close()
@@ -120,4 +122,5 @@ class Viewer:
     def close(self) -> None:
         self.scene.stop()
         self.refresher.stop()
+        self.endoscope.stop()
         self.server.stop()

@@ -96,8 +96,8 @@ def endoscope_violations(pose: CameraPose, p_base_rcm: Vec, params: EndoscopePar
     flo, fhi = params.fov_range_rad
     if not flo <= pose.fov_rad <= fhi:
         out.append(
-            f"fov_deg {math.degrees(pose.fov_rad):.1f} outside [{math.degrees(flo):.0f}, "
-            f"{math.degrees(fhi):.0f}] deg"
+            f"fov_rad {pose.fov_rad:.3f} ({math.degrees(pose.fov_rad):.1f} deg) outside [{flo:.3f}, "
+            f"{fhi:.3f}] rad ({math.degrees(flo):.0f} to {math.degrees(fhi):.0f} deg)"
         )
     return out
 

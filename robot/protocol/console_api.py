@@ -72,6 +72,34 @@ class PivotRate(Message):
         return [self.yaw_rad_s, self.pitch_rad_s, self.depth_m_s, self.roll_rad_s]
 
 
+class EndoscopePose(Message):
+    """``PUT /api/robots/{id}/endoscope``: where the simulated endoscope is and the point it looks at,
+    in ``base`` (m), and its vertical field of view (rad; null: the default). Refused (422) with the
+    valid range when the scope is too far from the RCM, looks at a point too close or too far, looks
+    within 10 deg of the vertical, or has a field outside its range (robot/model/params/endoscope.py)."""
+
+    position_m: list[Finite] = Field(min_length=3, max_length=3)
+    look_at_m: list[Finite] = Field(min_length=3, max_length=3)
+    fov_rad: Finite | None = None
+
+
+class EndoscopeState(Message):
+    """``GET /api/robots/{id}/endoscope``: the simulated endoscope's pose, in ``base``."""
+
+    position_m: list[Finite]
+    look_at_m: list[Finite]
+    fov_rad: Finite
+    direction: list[Finite] = Field(description="The unit view direction.")
+    default: bool = Field(
+        description="The default pose beside the RCM (it follows the RCM when one is registered); "
+        "false once an operator has set one."
+    )
+    rcm_m: list[Finite] = Field(
+        description="The RCM the pose is checked against: the registered one, else the robot's default."
+    )
+    set_by: str | None = Field(default=None, description="Who set it (null: the default).")
+
+
 class LeaseRequest(Message):
     """``POST /api/robots/{id}/lease``: take control; ``takeover`` takes it from another holder."""
 

@@ -121,7 +121,7 @@ def test_an_endoscope_pose_out_of_range_is_refused_with_the_valid_range():
     (why,) = cf.endoscope_violations(offset_camera([0, 0, 0.1], [0, 0, 0]), RCM)
     assert "0.0 deg from the vertical: valid is at least 10 deg" in why
     (why,) = cf.endoscope_violations(offset_camera([0.05, 0, 0], [0.05, 0.1, 0], 150.0), RCM)
-    assert "fov_deg 150.0 outside [20, 100] deg" in why
+    assert "fov_rad 2.618 (150.0 deg) outside [0.349, 1.745] rad (20 to 100 deg)" in why
     (why,) = cf.endoscope_violations(offset_camera([0.05, 0, 0], [0.05, 0.001, 0]), RCM)
     assert "look_at_m is 1 mm from position_m: valid is 20 to 500 mm" in why
     with pytest.raises(ValueError, match="no picture up"):
