@@ -1,0 +1,92 @@
+"""The endoscope view in a real headless Chromium: the operator page looks through the simulated scope,
+and the right arrow key and the gamepad's stick right move the tool tip right in the scope's picture,
+with a scope that looks back at the tool from in front of it (where the base frame's right, -yaw, is
+the picture's left). The tip is projected with the scope's pose before and after."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import ROBOT, Stack
+from playwright.sync_api import BrowserContext, Page, expect
+from pneuma.robot.model import camera_frame as cf
+from pneuma.robot.model import pivot as pv
+from test_browser import API, eventually, open_view
+from test_browser import browser as browser  # the module's browser fixture, shared
+from test_browser import context as context
+from test_browser_gamepad import FAKE_PAD_JS, pivot_ready, pivoting, press, set_pad, target
+from test_endoscope_api import off
+
+pytestmark = [pytest.mark.browser, pytest.mark.timeout(400)]
+
+SCOPE = f"{API}/endoscope"
+
+
+def picture(cam: cf.CameraPose, rcm: np.ndarray, t: list[float]) -> tuple[float, float]:
+    """Where the tip of pivot target ``t`` appears in the scope's picture (right, up)."""
+    seen = cf.project(cam, pv.tip_pose(rcm, pv.PivotPose.from_array(t))[0])
+    assert seen is not None, f"the tip of {t} is behind the scope"
+    return seen
+
+
+def moves_right(cam: cf.CameraPose, rcm: np.ndarray, t0: list[float], t1: list[float]) -> str:
+    """'' when the tip moved right in the picture (and hardly up or down), else what it did."""
+    (u0, v0), (u1, v1) = picture(cam, rcm, t0), picture(cam, rcm, t1)
+    ok = u1 - u0 > 0 and abs(v1 - v0) < 0.25 * (u1 - u0)
+    return "" if ok else f"the tip went from ({u0:.4f}, {v0:.4f}) to ({u1:.4f}, {v1:.4f}) in the picture"
+
+
+def test_right_in_the_endoscope_view_is_right_in_its_picture(context: BrowserContext, clean: Stack) -> None:
+    s = clean
+    context.add_init_script(FAKE_PAD_JS)
+    page: Page = open_view(context, s, "operator", "alice")
+    pivot_ready(s)
+    rcm = np.array(s.state()["rcm_m"])
+    front = {"position_m": off(rcm, 0.03, 0.25, 0.05), "look_at_m": off(rcm, 0.0, 0.05, 0.0)}
+    r = s.call("PUT", SCOPE, front, who="alice")
+    assert r.status == 200, r.body
+    cam = cf.CameraPose(tuple(r.body["position_m"]), tuple(r.body["look_at_m"]), r.body["fov_rad"])  # type: ignore[arg-type]
+    try:
+        page.get_by_role("button", name="Endoscope", exact=True).click()
+        expect(page.get_by_text("camera: the endoscope")).to_be_visible()
+
+        # the right arrow key: one nudge (1 deg of the base frame's yaw, read as right in the picture)
+        page.bring_to_front()
+
+        def nudged() -> tuple[list[float], list[float]] | None:
+            """The target before and after one right arrow (None: the robot's watchdog tripped on
+            this loaded host and dropped the target; in pivot mode again, tried anew)."""
+            before = pivoting(s)
+            with page.expect_response(lambda r: r.url.endswith(f"/robots/{ROBOT}/operator/nudge")) as nudge:
+                page.keyboard.press("ArrowRight")
+            assert nudge.value.status == 200, nudge.value.text()
+            after = nudge.value.json()["console_target"]
+            return None if after is None else (before, after)
+
+        t0, t1 = eventually(nudged, lambda: f"a right arrow moves the target: {s.state()}", 30.0)
+        why = moves_right(cam, rcm, t0, t1)
+        assert not why, f"right arrow: {why}"
+        base = pv.tip_pose(rcm, pv.PivotPose.from_array(t0))[0]
+        assert (pv.tip_pose(rcm, pv.PivotPose.from_array(t1))[0] - base)[0] < 0  # base -x: not -yaw's +x
+
+        # the gamepad: deadman held, left stick right, until the tip has moved 5 mm
+        t0 = pivoting(s)
+        tip0 = pv.tip_pose(rcm, pv.PivotPose.from_array(t0))[0]
+
+        def far() -> list[float] | None:
+            t = target(s)
+            if t is None:  # the robot's watchdog on a loaded host: in pivot mode again, pressed anew
+                t0[:] = pivoting(s)
+                press(page, (1.0, 0, 0, 0))
+                return None
+            gone = np.linalg.norm(pv.tip_pose(rcm, pv.PivotPose.from_array(t))[0] - tip0)
+            return t if gone > 0.005 else None
+
+        press(page, (1.0, 0, 0, 0))
+        t1 = eventually(far, lambda: f"the pad moves the tip 5 mm from {t0}: {target(s)}", 30.0)
+        set_pad(page, deadman=False)
+        why = moves_right(cam, rcm, t0, t1)
+        assert not why, f"stick right: {why}"
+        assert t1[3] == pytest.approx(t0[3], abs=1e-9)  # no roll
+    finally:
+        s.call("DELETE", SCOPE, who="alice")
