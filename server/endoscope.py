@@ -4,7 +4,7 @@ The endoscope has no image port: it is a pose in ``base`` (the default beside th
 until an operator sets one: robot/model/camera_frame.py), drawn in every page's scene as a camera
 frustum. A page's **Camera** buttons choose what its viser camera (the per-client camera) shows:
 
-- ``Free``: the operator's own orbit (the overview framing the arm, :func:`overview_camera`);
+- ``Free``: the page's own orbit, from the overview framing the arm (:func:`overview_camera`);
 - ``Endoscope``: the page's camera is put at the endoscope's pose and kept there (moved back within
   a tick when dragged away). On an operator's page the arrow keys, the gamepad and the dragged target
   then act in the camera's frame (:meth:`Endoscope.frame_for`, used by the page's ``nudge`` and
@@ -30,7 +30,7 @@ import numpy as np
 import viser
 from pneuma.robot import protocol as P  # noqa: N812  (the wire schema, read as P.Message)
 from pneuma.robot.model import arm as arm_model
-from pneuma.robot.model.camera_frame import CameraPose, default_endoscope, endoscope_violations
+from pneuma.robot.model.camera_frame import WORLD_UP, CameraPose, default_endoscope, endoscope_violations
 from pneuma.robot.model.params import NOMINAL
 from pneuma.robot.model.params.endoscope import ENDOSCOPE, EndoscopeParams
 from pneuma.robot.model.rotations import Mat3, quat_wxyz
@@ -238,9 +238,16 @@ class Endoscope:
             page = self._pages.get(client_id)
             if page is None:
                 return
+            back = page.mode != CameraMode.FREE and mode == CameraMode.FREE
             page.mode = mode
             page.drawn_version = -1
         self._show_mode(page)
+        if back:  # the free orbit starts again from the overview, not inside the scope
+            position, look_at = overview_camera()
+            _put(
+                page.client,
+                _View(np.array(position), np.array(look_at), np.array(WORLD_UP), OVERVIEW_FOV_RAD),
+            )
         self.tick()
 
     def _show_mode(self, page: _Page) -> None:

@@ -17,7 +17,7 @@ from pneuma.robot import protocol as P  # noqa: N812
 from pneuma.robot.model import pivot as pv
 from pneuma.robot.model.rotations import quat_wxyz
 from pneuma.server.access.tokens import Identity, Role
-from pneuma.server.endoscope import CameraMode, Endoscope, _Page
+from pneuma.server.endoscope import CameraMode, Endoscope, _Page, overview_camera
 
 RCM = [float(x) for x in pv.default_rcm()]
 
@@ -98,7 +98,8 @@ def test_the_endoscope_view_is_put_at_the_scope_and_kept_there(scope: Endoscope)
     op.client.camera.position = np.array([0.5, 0.2, 0.3])  # the operator drags the view away
     scope.tick()
     np.testing.assert_allclose(op.client.camera.position, pose.position_m)
-    scope.set_mode(1, CameraMode.FREE)
+    scope.set_mode(1, CameraMode.FREE)  # back to the overview, the page's own orbit from there
+    np.testing.assert_allclose(op.client.camera.position, overview_camera()[0])
     assert op.frustum.visible and scope.frame_for("alice") is None and op.target.wxyz == (1.0, 0.0, 0.0, 0.0)
 
 
