@@ -123,7 +123,7 @@ def drives_yaw(page: Page, s: Stack, stick_x: float) -> None:
     other way (stick right is right on the screen: -yaw, as the right arrow key), and nothing else.
     A tripped watchdog (the robot in hold, the page refused) is set up again and pressed anew. The
     page is brought to the front first: in a browser other tests have used, a page behind another
-    is hidden and unfocused for real, which the script rightly takes as a stop."""
+    can be hidden or unfocused for real, which the script rightly takes as a stop."""
     page.bring_to_front()
     t0 = [pivoting(s)]
     press(page, (stick_x, 0, 0, 0))
@@ -174,10 +174,11 @@ def test_the_deadman_gates_the_sticks(context: BrowserContext, clean: Stack) -> 
     page.evaluate("() => { delete document.visibilityState; }")  # the prototype's again: visible
 
     drives_yaw(page, s, 1.0)
-    holds(s, "window blurred", lambda: page.evaluate("() => window.dispatchEvent(new Event('blur'))"), 1.0)
+    unfocus = "() => { document.hasFocus = () => false; window.dispatchEvent(new Event('blur')); }"
+    holds(s, "window blurred", lambda: page.evaluate(unfocus), 1.0)
     holds(s, "a fresh press on a blurred page", lambda: press(page, (1.0, 0, 0, 0)), 1.0)
 
-    page.evaluate("() => window.dispatchEvent(new Event('focus'))")
+    page.evaluate("() => { delete document.hasFocus; }")  # the prototype's again: focused
     drives_yaw(page, s, -1.0)
     holds(s, "pad disconnected", lambda: page.evaluate("() => { window.pneumaPad.connected = false; }"), 1.0)
 

@@ -5,7 +5,8 @@
 // trigger (RT, standard button 7) sets the grip closure as far as it is pulled. Every 20 ms it posts
 // {rate, dt_s} to the page's own route (its path + /rate; a changed grip to /grip), which its HttpOnly
 // cookie reaches.
-// A released deadman, a disconnected pad, a hidden or blurred tab, or a refused post (no lease, not in
+// A released deadman, a disconnected pad, a hidden tab or one without focus (read on every poll, not
+// from blur events, which a page can miss or see stale), or a refused post (no lease, not in
 // pivot mode) stops it: nothing is sent, the setpoint holds where it is, and driving again needs the
 // deadman released and pressed anew. A 3D mouse that Chromium lists as a gamepad drives it the same way.
 "use strict";
@@ -27,13 +28,6 @@
   const settings = { scale: stored("pad_scale", 0.5), deadband: stored("pad_deadband", 0.1) };
   const state = { armed: false, held: true, inflight: false, lastS: 0, why: "no gamepad", sent: 0 };
   const grip = { last: 0, inflight: false };
-  let blurred = false;
-  window.addEventListener("blur", () => {
-    blurred = true;
-  });
-  window.addEventListener("focus", () => {
-    blurred = false;
-  });
 
   function shaped(a) {
     // past the dead band, 0..1 again (no jump at its edge)
@@ -89,7 +83,8 @@
     const pressed = held && !state.held;
     state.held = p ? held : true;
     if (!p) return stop("no gamepad");
-    if (document.visibilityState !== "visible" || blurred) return stop("page hidden or not focused");
+    const seen = document.visibilityState === "visible" && document.hasFocus();
+    if (!seen) return stop("page hidden or not focused");
     if (!held) return stop("deadman released");
     if (pressed) {
       state.armed = true;
