@@ -20,3 +20,10 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 def nominal_params() -> RobotParams:
     """The nominal parameter set the controllers use (session-scoped, so Hypothesis tests may use it)."""
     return NOMINAL
+
+
+@pytest.fixture(scope="session", autouse=True)
+def own_identification_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """Identification results (robot/experiments/cache.py) kept for this run only, shared by its
+    processes: the user's cache is neither read nor written."""
+    os.environ["PNEUMA_CACHE"] = str(tmp_path_factory.mktemp("identification-cache"))

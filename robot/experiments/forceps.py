@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import asdict
 from functools import lru_cache
 
 import numpy as np
 from pneuma.robot.control.calibration import IDENTIFICATION_CONFIG, identify_forceps_friction
 from pneuma.robot.control.forceps import ForcepsFriction
+from pneuma.robot.experiments.cache import cached
 from pneuma.robot.experiments.rig import (
     MISMATCH,
     check,
@@ -54,11 +56,22 @@ def identify_friction(plant: Plant) -> ForcepsFriction:
     return identify_forceps_friction(servo, sup.forceps)
 
 
+def _friction_from(d: dict) -> ForcepsFriction:
+    return ForcepsFriction(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+
+
 @lru_cache(maxsize=8)
 def _identified(mismatch: Mismatch) -> ForcepsFriction:
     """The friction identified on the instrument of ``mismatch``, free of any jig (deterministic:
-    the same draw and sensor noise give the same result, so it is kept)."""
-    return identify_friction(make_plant(seed=mismatch.seed, mismatch_scale=mismatch.scale))
+    the same draw and sensor noise give the same result, so it is kept, in this process and in
+    :mod:`pneuma.robot.experiments.cache` for the next)."""
+    return cached(
+        "forceps-friction",
+        f"seed{mismatch.seed}-scale{mismatch.scale!r}",
+        lambda: identify_friction(make_plant(seed=mismatch.seed, mismatch_scale=mismatch.scale)),
+        asdict,
+        _friction_from,
+    )
 
 
 def _robot(p: dict[str, float], env: Environment | None = None) -> tuple[Plant, Supervisor]:
