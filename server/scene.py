@@ -26,6 +26,7 @@ from pneuma.server.bridge import RobotLink
 from pneuma.server.console import pivot_params
 from pneuma.server.fixed_text import FixedText, escape
 from pneuma.server.latency import observe_drawn
+from pneuma.server.legibility import ARROW_SIZE, GRID_CELL_COLOR, GRID_SECTION_COLOR, arrow_points
 from viser.extras import ViserUrdf
 
 STATUS_LINES = 4
@@ -133,7 +134,10 @@ class RobotScene:
         self.info = info
         sc = server.scene
         sc.set_up_direction("+z")
-        sc.add_grid("/grid", width=1.2, height=1.2, cell_size=0.05, position=(0.0, 0.5, -0.3))
+        sc.add_grid(
+            "/grid", width=1.2, height=1.2, cell_size=0.05, position=(0.0, 0.5, -0.3), section_size=0.25,
+            cell_color=GRID_CELL_COLOR, section_color=GRID_SECTION_COLOR,  # a projector's contrast
+        )  # fmt: skip
         urdf = yourdfpy.URDF.load(io.StringIO(info.urdf))
         self.urdf = ViserUrdf(server, urdf, root_node_name="/robot")
         self.joint_names = self.urdf.get_actuated_joint_names()
@@ -165,26 +169,20 @@ class RobotScene:
             "/force/estimated",
             np.zeros((1, 2, 3), dtype=np.float32),
             EST_COLOR,
-            shaft_radius=0.0015,
-            head_radius=0.004,
-            head_length=0.008,
+            **ARROW_SIZE,
         )
         self.force_true = sc.add_arrows(
             "/force/true",
             np.zeros((1, 2, 3), dtype=np.float32),
             TRUE_COLOR,
-            shaft_radius=0.0015,
-            head_radius=0.004,
-            head_length=0.008,
+            **ARROW_SIZE,
             visible=False,
         )
         self.grasp_arrow = sc.add_arrows(
             "/force/grasp",
             np.zeros((1, 2, 3), dtype=np.float32),
             GRASP_COLOR,
-            shaft_radius=0.0012,
-            head_radius=0.003,
-            head_length=0.006,
+            **ARROW_SIZE,
         )
         self.force_label = sc.add_label("/force/label", "")
         self._force_text = ""
@@ -314,18 +312,16 @@ class RobotScene:
         text = []
         if f.wrench is not None:
             fe = R_base_forceps @ np.array(f.wrench.force)
-            self.force_est.points = np.array([[p_tip, p_tip + FORCE_SCALE_M_PER_N * fe]], dtype=np.float32)
+            self.force_est.points = arrow_points(p_tip, fe, FORCE_SCALE_M_PER_N)  # server/legibility.py
             text.append(f"est {np.linalg.norm(fe):.2f} N")
             side = R_tip[:, 0]
             g = f.wrench.grasp_force + 0.0  # no "-0.00"
-            self.grasp_arrow.points = np.array(
-                [[p_tip + 0.004 * side, p_tip + (0.004 + FORCE_SCALE_M_PER_N * g) * side]], dtype=np.float32
-            )
+            self.grasp_arrow.points = arrow_points(p_tip + 0.004 * side, g * side, FORCE_SCALE_M_PER_N)
             text.append(f"grasp {g:.2f} N")
         self.force_true.visible = f.truth is not None
         if f.truth is not None:
             ft = R_base_forceps @ np.array(f.truth.jig_force)
-            self.force_true.points = np.array([[p_tip, p_tip + FORCE_SCALE_M_PER_N * ft]], dtype=np.float32)
+            self.force_true.points = arrow_points(p_tip, ft, FORCE_SCALE_M_PER_N)
             text.append(f"true {np.linalg.norm(ft):.2f} N (grasp {f.truth.grasp_force:.2f})")
         label = " | ".join(text)
         self.force_label.position = tuple(p_tip + np.array([0.0, 0.0, 0.03]))

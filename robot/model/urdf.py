@@ -19,11 +19,13 @@ ARM_JOINTS = ("q0", "q1", "q2", "q3", "q4", "q5")
 FORCEPS_JOINTS = ("forceps_phi1", "forceps_phi_gL", "forceps_phi_gR")
 
 _COLOURS = {
-    "arm": (0.75, 0.78, 0.82, 1.0),
+    "arm": (0.52, 0.57, 0.64, 1.0),
     "drive": (0.25, 0.35, 0.55, 1.0),
-    "shaft": (0.55, 0.55, 0.58, 1.0),
+    "shaft": (0.30, 0.31, 0.35, 1.0),
     "jaw": (0.85, 0.65, 0.2, 1.0),
 }
+"""Mid and dark greys, a blue and a gold: on the scene's white, lit by its lights, each still stands
+out on a projector (which washes out light greys)."""
 
 
 _Visual = tuple[str, dict[str, str], tuple[float, ...], tuple[float, ...], str]
