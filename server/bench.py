@@ -3,7 +3,8 @@
 Starts ``pneuma up`` as a user would (its own PNEUMA_HOME and ports) and reports medians:
 - ``ready_s``: from starting ``pneuma up`` to its two URLs printed (the issue's bar: 10 s);
 - ``api_state_ms`` and ``api_command_ms``: GET state and a command (enable) through the HTTP API;
-- ``scene_hz``: frames the scene sends per second (the bar: 30 Hz);
+- ``scene_hz``: frames the scene sends per second with one monitor page open (with none it computes
+  none) (the bar: 30 Hz);
 - ``monitor_slowdown``: the robot's p99 loop lateness and the scene rate with ``monitors`` stream
   clients reading state at 20 Hz, as ratios to none (a slow monitor must not slow the robot);
 - ``input_to_applied_p99_ms``: with the monitors on, pivot targets put through the HTTP API at 50 Hz
@@ -126,6 +127,20 @@ def _monitors(up: Up, n: int, stop: threading.Event) -> list[threading.Thread]:
     return threads
 
 
+def _page(up: Up) -> subprocess.Popen[str]:
+    """One monitor page (server/page_load.py, in a process of its own), open until terminated."""
+    argv = [sys.executable, "-m", "pneuma.server.page_load", "--ws", f"ws://127.0.0.1:{up.port}"]
+    proc = subprocess.Popen(
+        [*argv, "--token", up.token, "--monitors", "1", "--seconds", "86400"],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout is not None
+    if proc.stdout.readline().strip() != "ready":
+        raise RuntimeError(f"the monitor page did not connect (exit {proc.wait()})")
+    return proc
+
+
 LATENCY_PUT_HZ = 50.0
 """How often the latency phase puts a pivot target: a gamepad page's poll rate."""
 
@@ -176,6 +191,7 @@ def run(repeats: int = 3, window_s: float = 5.0, monitors: int = 8, out: Any = p
         up = Up(home)
         ready.append(up.ready_s)
         out(f"  start {len(ready)}: ready in {up.ready_s:.1f} s")
+        page: subprocess.Popen[str] | None = None
         try:
             up.call("POST", "/api/robots/arm1/lease")
             state_ms = []
@@ -188,7 +204,8 @@ def run(repeats: int = 3, window_s: float = 5.0, monitors: int = 8, out: Any = p
                 t = time.perf_counter()
                 up.call("POST", "/api/robots/arm1/enable")
                 cmd_ms.append(1e3 * (time.perf_counter() - t))
-            out("  API timed; measuring the scene alone ...")
+            out("  API timed; measuring the scene alone (one monitor page open) ...")
+            page = _page(up)
             hz0, late0 = _scene_hz(up, window_s)
             stop = threading.Event()
             threads = _monitors(up, monitors, stop)
@@ -201,6 +218,8 @@ def run(repeats: int = 3, window_s: float = 5.0, monitors: int = 8, out: Any = p
                 th.join(timeout=6)
             up.call("POST", "/api/robots/arm1/disable")
         finally:
+            if page is not None:
+                page.terminate()
             up.stop()
     state_sorted = sorted(state_ms)
     return ConsoleBench(

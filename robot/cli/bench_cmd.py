@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import Any
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -19,10 +20,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--repeats", type=int, default=5, help="timed repeats (median reported; sim, console)")
     p.add_argument("--runs", type=int, default=3, help="robot: fresh robot processes per case (default 3)")
     p.add_argument(
-        "--window", type=float, default=4.0, help="robot: seconds measured per case and run (default 4)"
+        "--window",
+        type=float,
+        default=None,
+        help="robot: seconds measured per case and run (default 4); console --monitors: seconds a phase "
+        "(default 10)",
     )
     p.add_argument("--minutes", type=float, default=10.0, help="soak: minutes of streaming (default 10)")
     p.add_argument("--pages", type=int, default=8, help="soak: monitor pages open (default 8)")
+    p.add_argument(
+        "--monitors",
+        type=int,
+        default=None,
+        help="console: the fan-out instead: idle CPU, then the operator alone and with N monitor pages "
+        "(viser WebSocket clients) and N API streams: scene updates/s per page, PUT /pivot p50/p99, "
+        "the robot's loop, the console's CPU (--window s a phase)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,6 +77,8 @@ def _console(args: argparse.Namespace) -> int:
     from pneuma.server import bench
 
     out = (lambda s: None) if args.json else print
+    if args.monitors is not None:
+        return _fanout(args, out)
     r = bench.run(repeats=args.repeats if args.repeats != 5 else 3, out=out)
     if args.json:
         print(json.dumps(r.as_dict(), indent=2))
@@ -91,18 +106,37 @@ def _console(args: argparse.Namespace) -> int:
     return 0
 
 
+def _fanout(args: argparse.Namespace, out: Any) -> int:
+    from pneuma.robot.errors import ParameterError
+    from pneuma.server import bench_fanout
+
+    if not 0 <= args.monitors <= 200:
+        raise ParameterError(f"--monitors {args.monitors}: between 0 and 200")
+    window_s = 10.0 if args.window is None else args.window
+    if window_s < 2.0:
+        raise ParameterError(f"--window {window_s}: at least 2 s a phase")
+    r = bench_fanout.run(args.monitors, window_s=window_s, out=out)
+    if args.json:
+        print(json.dumps(r.as_dict(), indent=2))
+        return 0
+    for line in bench_fanout.table(r):
+        print(line)
+    return 0
+
+
 def _robot(args: argparse.Namespace) -> int:
     from pneuma.robot.errors import ParameterError
     from pneuma.robot.node import bench
 
     if args.runs < 1:
         raise ParameterError(f"--runs {args.runs}: at least 1")
-    if args.window < 1.0:
+    window_s = 4.0 if args.window is None else args.window
+    if window_s < 1.0:
         raise ParameterError(
-            f"--window {args.window}: at least 1 s (the robot publishes its timing every 0.5 s)"
+            f"--window {window_s}: at least 1 s (the robot publishes its timing every 0.5 s)"
         )
     out = bench.progress_to_stderr if args.json else print
-    result = bench.run(runs=args.runs, window_s=args.window, out=out)
+    result = bench.run(runs=args.runs, window_s=window_s, out=out)
     if args.json:
         print(json.dumps(result.as_dict(), indent=2))
         return 0
