@@ -26,6 +26,7 @@ from pneuma.server.bridge import RobotLink
 from pneuma.server.console import pivot_params
 from pneuma.server.fixed_text import FixedText, escape
 from pneuma.server.latency import observe_drawn
+from pneuma.server.urdf_pose import UrdfPoser
 from pneuma.server.legibility import ARROW_SIZE, GRID_CELL_COLOR, GRID_SECTION_COLOR, arrow_points
 from viser.extras import ViserUrdf
 
@@ -141,6 +142,8 @@ class RobotScene:
         urdf = yourdfpy.URDF.load(io.StringIO(info.urdf))
         self.urdf = ViserUrdf(server, urdf, root_node_name="/robot")
         self.joint_names = self.urdf.get_actuated_joint_names()
+        self.poser = UrdfPoser(self.urdf)
+        """Moves the links (viser's ``update_cfg`` took ten times as long: server/urdf_pose.py)."""
         lim = pivot_params(info)
         vertices, faces = cone_mesh(lim.cone_half_angle_rad, CONE_LENGTH_M)
         self.rcm_marker = sc.add_icosphere("/rcm", radius=0.006, color=(220, 30, 30), visible=False)
@@ -284,7 +287,7 @@ class RobotScene:
         """Move everything to the frame's readings (called inside one atomic batch)."""
         self.frames_sent += 1
         if f.arm is not None:
-            self.urdf.update_cfg(urdf_cfg(self.joint_names, f.arm, f.forceps))
+            self.poser.update(urdf_cfg(self.joint_names, f.arm, f.forceps))
         self._update_status(f)
         rcm = f.rcm
         self.rcm_marker.visible = rcm is not None
