@@ -26,6 +26,7 @@ import contextlib
 import html
 import json
 import secrets
+import time
 from pathlib import Path
 from typing import Annotated, Any
 from urllib.parse import urlencode
@@ -47,12 +48,15 @@ from pneuma.server.console import (
     pivot_rate_limits,
 )
 from pneuma.server.endoscope_api import add_endoscope_routes
+from pneuma.server.fanout import FANOUT_PATH
 from pneuma.server.guard import CONSOLE_COOKIE, PAGE_COOKIE, WebGuard, bearer, page_token, viser_csp
 from pneuma.server.stats import console_stats
 from pneuma.server.viewer import PageIdentity, Viewer
 
 WEB_DIR = Path(__file__).resolve().parent.parent / "web"
 STREAM_HZ_DEFAULT = 20.0
+STREAM_SHARE_S = 0.005
+"""How old a state the streams may share: under the robot's publishing period (150 Hz, 6.7 ms)."""
 PAGE_SCRIPTS = ("keys.js", "gamepad.js")
 """Injected into the operator and monitor pages, each with the page's nonce (both idle on a monitor)."""
 BEARER = HTTPBearer(
@@ -267,6 +271,17 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
         else:
             await ws.close(code=4000 + status, reason=detail[:120])
 
+    streamed: dict[str, tuple[float, str]] = {}
+
+    def stream_text(robot_id: str) -> str:
+        """The state as the streams send it, made once per :data:`STREAM_SHARE_S` per robot and
+        shared by every stream of it (fifty streams are not fifty views)."""
+        now = time.monotonic()
+        kept = streamed.get(robot_id)
+        if kept is None or now - kept[0] > STREAM_SHARE_S:
+            kept = streamed[robot_id] = (now, console.state_view(robot_id).to_json())
+        return kept[1]
+
     @app.websocket("/api/robots/{robot_id}/stream")
     async def stream(ws: WebSocket, robot_id: str) -> None:
         # a browser's WebSocket cannot set headers: here alone the API takes ?token= (WebGuard has
@@ -290,8 +305,7 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
         await ws.accept()
         try:
             while True:
-                view = console.state_view(robot_id)
-                await ws.send_text(view.to_json())
+                await ws.send_text(stream_text(robot_id))
                 await asyncio.sleep(1.0 / hz)
         except (WebSocketDisconnect, RuntimeError, websockets.ConnectionClosed):
             return
@@ -404,9 +418,10 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
             await ws.close(code=4400, reason="not a viser client (no viser-v* subprotocol)")
             return
         nonce = viewer.expect(pid)
+        fanout = viewer.fanout if view == "monitor" else None  # the shared scene from the fan-out
         try:
             upstream = await websockets.connect(
-                f"ws://127.0.0.1:{viewer.port}/pneuma/{nonce}",
+                f"ws://127.0.0.1:{viewer.port}{FANOUT_PATH if fanout else '/pneuma/'}{nonce}",
                 subprotocols=[websockets.Subprotocol(offered[0])],
                 max_size=None,
                 compression=None,
@@ -416,13 +431,15 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
             await ws.close(code=1011, reason=f"scene unavailable: {exc}"[:120])
             return
         await ws.accept(subprotocol=upstream.subprotocol)
+        sending = asyncio.Lock()
 
         async def down() -> None:
             async for msg in upstream:
-                if isinstance(msg, bytes):
-                    await ws.send_bytes(msg)
-                else:
-                    await ws.send_text(msg)
+                async with sending:
+                    if isinstance(msg, bytes):
+                        await ws.send_bytes(msg)
+                    else:
+                        await ws.send_text(msg)
 
         async def up() -> None:
             while True:
@@ -435,6 +452,8 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
                     await upstream.send(msg["text"])
 
         tasks = [asyncio.create_task(down()), asyncio.create_task(up())]
+        if fanout is not None:
+            tasks.append(asyncio.create_task(fanout.feed(ws, sending)))
         try:
             await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
         finally:

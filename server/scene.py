@@ -127,6 +127,8 @@ class RobotScene:
         self.link = link
         self.frames_sent = 0
         self.plot_frames_sent = 0
+        self.idle_ticks = 0
+        """Scene periods skipped because no page was connected."""
         self.drawn_age = LatencyWindow()
         """Robot-to-scene: the age of the tool pose each frame drew, when it was sent (server/latency.py)."""
         self._stop = threading.Event()
@@ -270,6 +272,11 @@ class RobotScene:
         plot_every = max(1, round(SCENE_HZ / PLOT_HZ))
         next_due = time.monotonic()
         while not self._stop.is_set():
+            if not self.watched():  # nobody watches: nothing read, drawn or sent
+                self.idle_ticks += 1
+                next_due = time.monotonic()
+                self._stop.wait(period)
+                continue
             try:
                 f = read_frame(self.link)
                 with self.server.atomic():
@@ -282,6 +289,11 @@ class RobotScene:
                 print(f"pneuma server: scene {self.link.id}: {exc!r}", flush=True)
             next_due = max(next_due + period, time.monotonic() - period)
             self._stop.wait(max(0.0, next_due - time.monotonic()))
+
+    def watched(self) -> bool:
+        """Whether any page is connected (viser lists a client from its first camera report): the
+        scene computes frames only then, once each whatever the number of pages (server/fanout.py)."""
+        return bool(self.server.get_clients())
 
     def update(self, f: Frame) -> None:
         """Move everything to the frame's readings (called inside one atomic batch)."""

@@ -177,6 +177,7 @@ def serve(
         port=port,
         log_level="warning",
         ws="websockets",
+        ws_per_message_deflate=False,  # per socket and frame: the pages' windows are zstd already
         lifespan="off",
         ws_max_size=WEB.max_ws_message_bytes,
         ssl_certfile=None if tls is None else str(tls.cert),

@@ -22,6 +22,7 @@ from pneuma.server.access.tokens import Identity, Role
 from pneuma.server.bridge import RobotLink
 from pneuma.server.console import Console
 from pneuma.server.endoscope import Endoscope, overview_camera
+from pneuma.server.fanout import Fanout
 from pneuma.server.panel import OperatorPanel, RefreshLoop, ReplayPanel
 from pneuma.server.scene import RobotScene
 
@@ -46,6 +47,7 @@ class Viewer:
         cam = self.server.initial_camera
         cam.position, cam.look_at = overview_camera()  # from the side and above, the arm framed
         self.scene = RobotScene(self.server, link)
+        self.fanout = Fanout(self.server)
         self.endoscope = Endoscope(console, link)
         self._expected: dict[str, tuple[float, PageIdentity]] = {}
         self._lock = threading.Lock()
