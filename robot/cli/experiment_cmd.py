@@ -46,6 +46,18 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def print_table(rows: tuple[dict[str, Any], ...]) -> None:
+    """Rows of the same keys as columns, each as wide as its widest cell."""
+    keys = list(rows[0])
+    cells = [keys, *([_fmt(r[k]) for k in keys] for r in rows)]
+    widths = [max(len(c[i]) for c in cells) for i in range(len(keys))]
+    print()
+    for c in cells:
+        print(
+            "  ".join(x.rjust(w) if i else x.ljust(w) for i, (x, w) in enumerate(zip(c, widths, strict=True)))
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     from pneuma.robot.experiments.registry import EXPERIMENTS
     from pneuma.robot.experiments.spec import parse_sets
@@ -74,8 +86,12 @@ def run(args: argparse.Namespace) -> int:
     for k, v in outcome.metrics.items():
         paper = _fmt(exp.paper[k]) if k in exp.paper else "-"
         print(f"{k:<26} {_fmt(v):>14} {paper:>14}")
+    if outcome.table:
+        print_table(outcome.table)
     if args.json:
         doc = {"experiment": exp.name, "params": params, "metrics": outcome.metrics, "paper": dict(exp.paper)}
+        if outcome.table:
+            doc["table"] = list(outcome.table)
         args.json.write_text(json.dumps(doc, indent=2) + "\n")
         print(f"\nwrote {args.json}")
     if args.plot:

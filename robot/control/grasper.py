@@ -86,6 +86,8 @@ class MasterController:
         self.guard = PassivityGuard(params, dt_s) if passivity else None
         """The passivity observer and controller on the handle (None: the display as eq. (22) alone)."""
         self.x_m_filter = LowPass(g.master_filter_hz, dt_s)
+        self.velocity = Differentiator(g.master_filter_hz, dt_s)
+        self.damping_n_s_per_m = g.master_damping_n_s_per_m
         m = params.grasper.master
         self.F_max_n = m.bellows_max_pressure_pa * gm.bellows_area_m2(m)
         self.beta = g.beta_default_1
@@ -95,6 +97,7 @@ class MasterController:
     def reset(self) -> None:
         self.pi.reset()
         self.x_m_filter.reset()
+        self.velocity.reset()
         if self.guard is not None:
             self.guard.reset()
 
@@ -109,6 +112,8 @@ class MasterController:
         share = 1.0 if self.guard is None else self.guard.gain_1
         self.tau_m_ref_nm = share * self.beta * max(tau_ext_nm, 0.0)  # eq. (22); a grasp only squeezes
         F_ref = gm.bellows_force_for_torque(x_m_m, self.tau_m_ref_nm, self.p.grasper.master)  # eq. (2)
+        # the display's damping (gains.master_damping_n_s_per_m): opposes the handle's motion
+        F_ref += self.damping_n_s_per_m * self.velocity(x_m_m)
         self.F_ref_n = min(max(F_ref, 0.0), self.F_max_n)  # the bellows withstands 0.1 MPa
         F = bellows_force(p_gauge, self.p)
         if self.guard is not None:

@@ -8,8 +8,11 @@ with the operator's hand) under its pressure PI (Table 1). The paper's root locu
 come from Pneuma's parameters, and two models are offered:
 
 - ``paper``: the elements the seed lists (instantaneous valve, no line delay);
-- ``full``: plus the 100 Hz spool, the tube delays (Pade) and the 1 kHz sampling (half a period of
-  delay), the model the robot uses to refuse an unstable beta.
+- ``full``: the loop as the robot runs it: plus the 100 Hz spool, the tube delays (Pade) and the
+  1 kHz sampling (half a period of delay), the master's reference filtered at the controller's
+  ``master_filter_hz`` (20 Hz, where Table 3's omega_c is 70 Hz) and the damping the master's display
+  injects (``master_damping_n_s_per_m``). The robot refuses a beta above the least limit of this
+  model over a declared envelope of objects, openings and hands (:mod:`.haptic_envelope`).
 """
 
 from __future__ import annotations
@@ -44,15 +47,36 @@ class BilateralPlantPoint:
     p_bellows_pa: float
 
 
+@dataclass(frozen=True)
+class Grasp:
+    """What the loop is linearised about: the object's stiffness, the opening it is held at and the
+    operator's hand on the master. Default: seed 001 Table 3 (the organ K_o, m_h, c_h, k_h)."""
+
+    object_stiffness_nm_per_m: float = 60.2
+    opening_rad: float = math.radians(25.0)
+    hand_mass_kg: float = 17.5
+    hand_damping_n_s_per_m: float = 175.0
+    hand_stiffness_n_per_m: float = 175.0
+    torque_nm: float = 0.03
+    """The grasp torque held (30 mN m: mid-range of seed 001 7.2's 10-80 mN m staircase)."""
+
+
+TABLE_3 = Grasp()
+
+
 def operating_point(
-    params: RobotParams = NOMINAL, angle_deg: float = 25.0, torque_nm: float = 0.03
+    params: RobotParams = NOMINAL,
+    angle_deg: float | None = None,
+    torque_nm: float | None = None,
+    grasp: Grasp = TABLE_3,
 ) -> BilateralPlantPoint:
-    """A grasp of the Table 3 organ at ``angle_deg`` holding ``torque_nm`` with the hand on the
-    master (Table 3: m_h, c_h, k_h). Chamber pressures P10, P20 of Table 3 (gauge there)."""
+    """``grasp`` (its opening and torque, or ``angle_deg`` and ``torque_nm``). Chamber pressures
+    P10, P20 of Table 3 (gauge there)."""
+    torque_nm = grasp.torque_nm if torque_nm is None else torque_nm
     sl, ms = params.grasper.slave, params.grasper.master
     atm = params.pneumatics.air.atmosphere_pa
-    x_c = gm.piston_position(math.radians(angle_deg), sl)
-    K_o = 60.2
+    x_c = gm.piston_position(grasp.opening_rad if angle_deg is None else math.radians(angle_deg), sl)
+    K_o = grasp.object_stiffness_nm_per_m
     x_s = x_c + torque_nm / K_o
     x_m = x_s / params.grasper.alpha_1
     F_b = params.gains.grasper.beta_default_1 * torque_nm / gm.J_m(x_m, ms)
@@ -60,9 +84,9 @@ def operating_point(
     return BilateralPlantPoint(
         m_slave_kg=dyn.slave_mass_kg,
         c_slave_n_s_per_m=dyn.slave_viscosity_n_s_per_m,
-        m_master_kg=dyn.bellows_mass_kg + 17.5,
-        c_master_n_s_per_m=dyn.bellows_damping_n_s_per_m + 175.0,
-        k_master_n_per_m=ms.bellows_k_n_per_m + 175.0,
+        m_master_kg=dyn.bellows_mass_kg + grasp.hand_mass_kg,
+        c_master_n_s_per_m=dyn.bellows_damping_n_s_per_m + grasp.hand_damping_n_s_per_m,
+        k_master_n_per_m=ms.bellows_k_n_per_m + grasp.hand_stiffness_n_per_m,
         K_o_nm_per_m=K_o,
         x_s_m=x_s,
         x_m_m=x_m,
@@ -105,12 +129,13 @@ def state_matrix(
     A_b = gm.bellows_area_m2(params.grasper.master)
     V_b = pn.grasper.bellows_dead_volume_m3 + tube - A_b * op.x_m_m
     k_obj = op.K_o_nm_per_m / Js  # N/m on the piston
-    w_filter = 2 * math.pi * g.omega_c_hz
+    full = model == "full"
+    w_filter = 2 * math.pi * (g.master_filter_hz if full else g.omega_c_hz)
     w_vel = 2 * math.pi * g.master_filter_hz
+    b_inj = g.master_damping_n_s_per_m if full else 0.0
     alpha = params.grasper.alpha_1
 
-    names = ["xs", "vs", "p1", "p2", "iv", "if", "vh", "xm", "vm", "xf", "pb", "ib"]
-    full = model == "full"
+    names = ["xs", "vs", "p1", "p2", "iv", "if", "vh", "xm", "vm", "xf", "pb", "ib", "vmh"]
     if full:
         names += ["sp", "spd", "bp", "bpd", "d1", "d2"]
     ix = {n: i for i, n in enumerate(names)}
@@ -141,7 +166,8 @@ def state_matrix(
     u_s = add(add(add(f_ref, F, scale=1.0), add(F, scale=-2.0), scale=g.Kpf_v_per_n), lin(**{"if": 1.0}))
     # (f_ref - F) * Kpf + integral; written as Kpf (f_ref + F - 2F)
     tau_est = add(add(F, scale=Js), lin(vh=-Js * op.c_slave_n_s_per_m))  # eq. (21)
-    F_ref_b = add(tau_est, scale=beta / Jm)  # eq. (22) through eq. (2)
+    # eq. (22) through eq. (2), and the display's damping on the handle's filtered velocity
+    F_ref_b = add(add(tau_est, scale=beta / Jm), lin(vmh=b_inj))
     F_b = lin(pb=A_b)
     u_b = add(add(add(F_ref_b, add(F_b, scale=-1.0)), scale=g.Kpb_v_per_n), lin(ib=1.0))
 
@@ -163,6 +189,7 @@ def state_matrix(
     set_row("iv", v_err, g.Kiv_n_per_m)
     set_row("if", add(f_ref, add(F, scale=-1.0)), g.Kif_v_per_n_s)
     row("vh", vs=w_vel, vh=-w_vel)
+    row("vmh", vm=w_vel, vmh=-w_vel)  # the master's velocity estimate (the same differentiator)
     # master: (m_b + m_h) x'' = -(c_b + c_h) x' - (k_b + k_h) x - F_b (the bellows opens the handle)
     row("xm", vm=1.0)
     row("vm", vm=-op.c_master_n_s_per_m / op.m_master_kg, xm=-op.k_master_n_per_m / op.m_master_kg)
@@ -198,24 +225,32 @@ NEUTRAL_TOL = 1e-6
 growth rates below this, in 1/s, count as neutral, not unstable."""
 
 
-def max_real_eig(beta: float, params: RobotParams = NOMINAL, model: str = "full") -> float:
-    return float(np.max(np.linalg.eigvals(state_matrix(beta, params, model)).real))
+def max_real_eig(
+    beta: float, params: RobotParams = NOMINAL, model: str = "full", grasp: Grasp = TABLE_3
+) -> float:
+    A = state_matrix(beta, params, model, operating_point(params, grasp=grasp))
+    return float(np.max(np.linalg.eigvals(A).real))
 
 
-def is_stable(beta: float, params: RobotParams = NOMINAL, model: str = "full") -> bool:
-    return max_real_eig(beta, params, model) < NEUTRAL_TOL
+def is_stable(
+    beta: float, params: RobotParams = NOMINAL, model: str = "full", grasp: Grasp = TABLE_3
+) -> bool:
+    return max_real_eig(beta, params, model, grasp) < NEUTRAL_TOL
 
 
-def beta_limit(params: RobotParams = NOMINAL, model: str = "full", beta_hi: float = 500.0) -> float:
-    """The smallest beta at which the linearised bilateral loop becomes unstable (bisection)."""
-    if not is_stable(0.0, params, model):
-        raise ValueError("the bilateral loop is unstable even without haptic feedback")
+def beta_limit(
+    params: RobotParams = NOMINAL, model: str = "full", beta_hi: float = 2000.0, grasp: Grasp = TABLE_3
+) -> float:
+    """The smallest beta at which the linearised bilateral loop, about ``grasp``, becomes unstable
+    (bisection to 1e-9 of ``beta_hi``; inf if stable up to it)."""
+    if not is_stable(0.0, params, model, grasp):
+        raise ValueError(f"the bilateral loop about {grasp} is unstable even without haptic feedback")
     lo, hi = 0.0, beta_hi
-    if is_stable(hi, params, model):
+    if is_stable(hi, params, model, grasp):
         return math.inf
-    for _ in range(60):
+    while hi - lo > 1e-9 * beta_hi:
         mid = 0.5 * (lo + hi)
-        if is_stable(mid, params, model):
+        if is_stable(mid, params, model, grasp):
             lo = mid
         else:
             hi = mid

@@ -193,6 +193,7 @@ def bilateral_run(
     beyond_limit: bool = False,
     passivity: bool = True,
     events: list[tuple[str, str]] | None = None,
+    hand: OperatorHand | None = None,
 ) -> dict[str, np.ndarray]:
     """The robot teleoperated: the operator's hand squeezes the master (``grip(t)``, default:
     close to just past the contact, then squeeze and release twice as in 7.3); the robot's
@@ -203,11 +204,11 @@ def bilateral_run(
     loop's stability limit; ``beyond_limit`` (the stability check of section 6 only) sets it on the
     teleoperation's master directly, past that refusal. ``passivity`` False takes the master's
     passivity guard out (:class:`~pneuma.robot.control.config.ControllerConfig`). ``events``
-    collects the robot's events of the run."""
+    collects the robot's events of the run; ``hand``: the operator's hand (default Table 3's)."""
     x_c = gm.piston_position(angle_rad)
     env = Environment(
         gripper_object=GripperObject(enabled=True, contact_x_s_m=x_c, stiffness_nm_per_m=stiffness_nm_per_m),
-        hand=OperatorHand(enabled=True),
+        hand=OperatorHand(enabled=True) if hand is None else hand,
     )
     plant = make_plant(env, seed=mismatch.seed, mismatch_scale=mismatch.scale)
     sup = _robot(plant, passivity)
@@ -224,7 +225,7 @@ def bilateral_run(
     guard = teleop.master.guard
     t0 = sup.time_s + sup.dt_s
 
-    def hand(t: float) -> None:
+    def squeeze(t: float) -> None:
         check(sup.set_grip((grip or squeeze_twice)(t - t0)), "the operator's grip")
 
     def record(t: float) -> None:
@@ -242,7 +243,7 @@ def bilateral_run(
         log["dissipated"].append(0.0 if guard is None else guard.dissipated_j)
 
     sup.take_events()
-    run(sup, run_s, hand, record, progress)
+    run(sup, run_s, squeeze, record, progress)
     if events is not None:
         events.extend(sup.take_events())
     return {k: np.array(v) for k, v in log.items()}
@@ -366,98 +367,3 @@ EXPERIMENTS = [
         fast={"duration_s": 3.0},
     ),
 ]
-
-
-def _hold_grasp(
-    beta: float, duration_s: float, mismatch: Mismatch, progress: Progress, passivity: bool = False
-) -> np.ndarray:
-    """The robot teleoperated, holding a Table 3 organ (K_o) at 25 deg with a constant grip at
-    ``beta`` (also above the robot's limit: this is the check of that limit); the master's
-    displacement x_m over time (the loop's oscillation shows there first)."""
-    log = bilateral_run(
-        beta,
-        math.radians(25.0),
-        duration_s,
-        progress,
-        stiffness_nm_per_m=60.2,
-        grip=lambda t: 0.8 if t > 0.3 else 0.3,
-        mismatch=mismatch,
-        beyond_limit=True,
-        passivity=passivity,
-    )
-    return log["x_m"]
-
-
-def growth_rate_per_s(x: np.ndarray, start_s: float, window_s: float = 1.0, tick_s: float = 1e-3) -> float:
-    """Slope of the log of the windowed rms oscillation of ``x`` (detrended per window) from
-    ``start_s`` on: > 0 grows, < 0 decays, about 0 a steady (friction) limit cycle."""
-    w = round(window_s / tick_s)
-    first = round(start_s / tick_s)
-    rms = []
-    for k in range(first, len(x) - w + 1, w):
-        seg = x[k : k + w]
-        t = np.arange(w)
-        seg = seg - np.polyval(np.polyfit(t, seg, 1), t)
-        rms.append(max(float(np.sqrt(np.mean(seg * seg))), 1e-12))
-    times = window_s * np.arange(len(rms))
-    return float(np.polyfit(times, np.log(rms), 1)[0])
-
-
-def run_stability(p: dict[str, float], progress: Progress) -> Outcome:
-    """The beta limit of the linearised loop, then the simulated loop at 0.9 and 1.1 times it as
-    seed 001 has it (the model's check), and at 1.1 and 2 times it under the master's passivity
-    guard (which must keep any of them from growing)."""
-    from pneuma.robot.control import stability
-
-    beta_max = stability.beta_limit(model="full")
-    beta_paper_model = stability.beta_limit(model="paper")
-    runs = ((0.9, False), (1.1, False), (1.1, True), (2.0, True))
-    rates = []
-    for i, (factor, guarded) in enumerate(runs):
-
-        def sub(frac: float, i: int = i) -> None:
-            progress((i + frac) / len(runs))
-
-        x = _hold_grasp(factor * beta_max, p["duration_s"], mismatch_of(p), sub, passivity=guarded)
-        rates.append(growth_rate_per_s(x, start_s=2.0))
-    threshold = p["growth_threshold_per_s"]
-    return Outcome(
-        metrics={
-            "beta_max": beta_max,
-            "beta_max_without_valve_and_line": beta_paper_model,
-            "stable_at_0_9": bool(rates[0] < threshold),
-            "unstable_at_1_1": bool(rates[1] >= threshold),
-            "growth_at_0_9_per_s": rates[0],
-            "growth_at_1_1_per_s": rates[1],
-            "guarded_stable_at_1_1_and_2": bool(max(rates[2:]) < threshold),
-            "guarded_growth_at_1_1_per_s": rates[2],
-            "guarded_growth_at_2_per_s": rates[3],
-        },
-    )
-
-
-EXPERIMENTS.append(
-    Experiment(
-        name="haptic-stability",
-        seed_ref="seed 001 section 6, Table 3, Fig. 9",
-        summary="the haptic gain limit of the linearised bilateral loop, checked on the plant",
-        params={
-            "duration_s": Param(12.0, 4.0, 60.0, "s", "simulated hold at each gain"),
-            "growth_threshold_per_s": Param(
-                0.01,
-                0.0,
-                1.0,
-                "1/s",
-                "envelope growth above which the loop does not settle (the slave's stick-slip keeps a "
-                "small limit cycle at any gain, so the test is growth, not silence)",
-            ),
-            **MISMATCH,
-        },
-        paper={"beta_max": 34.5, "stable_at_0_9": True, "unstable_at_1_1": True},
-        run=run_stability,
-        fast={"duration_s": 10.0},
-        # at 6 s the growth at 0.9 beta_max is the approach to its limit cycle, not yet its
-        # settling: 0.004-0.017 /s over five sensor-noise draws, across the 0.01 threshold;
-        # at 10 s -0.002-0.001 (and at the default 12 s)
-    )
-)

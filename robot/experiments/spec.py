@@ -35,6 +35,8 @@ class Outcome:
 
     metrics: dict[str, Any]
     series: dict[str, Any] = field(default_factory=dict)
+    table: tuple[dict[str, Any], ...] = ()
+    """Rows printed under the metrics, one dict each with the same keys (haptic-stability's envelope)."""
 
 
 @dataclass(frozen=True)

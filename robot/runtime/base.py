@@ -25,10 +25,10 @@ from pneuma.robot.control.calibration import calibration_kind
 from pneuma.robot.control.config import ControllerConfig
 from pneuma.robot.control.forceps import ForcepsFriction
 from pneuma.robot.control.forceps_servo import Forceps
+from pneuma.robot.control.haptic_envelope import haptic_beta_max
 from pneuma.robot.control.ik_kernel import tip_pose
 from pneuma.robot.control.pivot import PivotServo
 from pneuma.robot.control.pivot_trim import PivotTrim
-from pneuma.robot.control.stability import beta_limit
 from pneuma.robot.control.teleop import GraspTeleop
 from pneuma.robot.io import (
     ARM_VALVES,
@@ -95,7 +95,7 @@ class SupervisorBase:
         """The pivot servo about the registered RCM, while in pivot mode."""
         self.pivot_trim = PivotTrim(params, self.dt_s)
         """In pivot mode, the joints' standing tracking errors integrated out of their references."""
-        self.beta_max = beta_limit(params)
+        self.beta_max = haptic_beta_max(params)
         self.grasp.beta = min(params.gains.grasper.beta_default_1, self.beta_max)
         self.state = State.DISABLED
         self.mode = Mode.HOLD

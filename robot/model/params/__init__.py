@@ -34,7 +34,7 @@ from pneuma.robot.model.params.dynamics import DynamicsParams
 from pneuma.robot.model.params.forceps import ForcepsParams
 from pneuma.robot.model.params.gains import GainParams
 from pneuma.robot.model.params.grasper import GrasperParams, MasterHandleParams, SlaveGripperParams
-from pneuma.robot.model.params.haptics import HapticGuardParams
+from pneuma.robot.model.params.haptics import HapticEnvelope, HapticGuardParams
 from pneuma.robot.model.params.pivot import PivotParams
 from pneuma.robot.model.params.pneumatics import PneumaticParams
 from pneuma.robot.model.params.rcm import RcmDetectParams
@@ -57,6 +57,7 @@ class RobotParams:
     safety: SafetyParams = group(SafetyParams)
     rcm: RcmDetectParams = group(RcmDetectParams)
     haptics: HapticGuardParams = group(HapticGuardParams)
+    haptic_envelope: HapticEnvelope = group(HapticEnvelope)
 
 
 NOMINAL = RobotParams()
@@ -74,6 +75,7 @@ __all__ = [
     "GainParams",
     "GrasperParams",
     "GravityCompensation",
+    "HapticEnvelope",
     "HapticGuardParams",
     "Instrument",
     "MasterHandleParams",

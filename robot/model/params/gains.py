@@ -118,7 +118,21 @@ class GrasperGains:
     master_filter_hz: float = param(
         20.0, f"{SEED_GRASPER} 6: x_m is low-pass filtered before it becomes the slave reference"
     )
-    omega_c_hz: float = param(70.0, f"{SEED_GRASPER} Table 3: omega_c = 70 Hz")
+    omega_c_hz: float = param(
+        70.0,
+        f"{SEED_GRASPER} Table 3: omega_c = 70 Hz (the paper's root locus; the controller filters at "
+        "master_filter_hz)",
+    )
+    master_damping_n_s_per_m: float = param(
+        500.0,
+        "not in the seed: the bellows' force reference adds this damping on the handle's velocity "
+        "(x_m through the same 20 Hz differentiator as the slave's), so that the loop does not "
+        "rest on the hand's damping alone: Table 3's hand (175 N s/m) is one grip, and with a "
+        "relaxed one (50 N s/m) on the sensor jig the linear loop's beta limit falls to 1.1. "
+        "With 500 N s/m the least limit over the haptic envelope (params/haptics.py) is 20.7, "
+        "the paper's beta = 12 inside it with a margin of 1.5; it costs 10 N, of the bellows' "
+        "17.7, at a 20 mm/s squeeze, and nothing while the handle is still",
+    )
     beta_default_1: float = param(12.0, f"{SEED_GRASPER} 7.3: beta = 12 from surgeons' opinions")
 
 

@@ -5,6 +5,7 @@ when that is not enough. Seed 001 gives none of these: each value says why it wa
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from pneuma.robot.model._param import SEED_GRASPER, param
@@ -49,4 +50,39 @@ class HapticGuardParams:
         0.2,
         f"the share never falls below 0.2: the handle still shows the grasp (seed 001 7.3: the "
         f"surgeon needs the torque at some gain, {SEED_GRASPER} 4)",
+    )
+
+
+@dataclass(frozen=True)
+class HapticEnvelope:
+    """The conditions over which the robot's haptic gain limit must hold: the bilateral loop
+    (robot/control/stability.py) is linearised at every corner of this box and at Table 3's
+    point, and the robot accepts at most the least of those limits over ``margin_1``
+    (robot/control/haptic_envelope.py). Seed 001 gives one point (Table 3); the ranges say why."""
+
+    object_stiffness_nm_per_m: tuple[float, float] = param(
+        (25.0, 200.0),
+        f"from a soft organ (25, below Table 3's 60.2 for the organ the seed grasps) to the "
+        f"six-axis sensor's jig (200, {SEED_GRASPER} 7.3), the stiffest thing the jaws hold",
+    )
+    opening_rad: tuple[float, float] = param(
+        (math.radians(10.0), math.radians(50.0)),
+        f"the grasp openings of {SEED_GRASPER} 7.2 (Fig. 14: 10-50 deg)",
+    )
+    hand_mass_kg: tuple[float, float] = param(
+        (8.75, 26.25), "Table 3's m_h = 17.5 kg (reflected to the handle's travel) from half to 1.5 times"
+    )
+    hand_damping_n_s_per_m: tuple[float, float] = param(
+        (50.0, 350.0),
+        "Table 3's c_h = 175 N s/m from a relaxed grip (50) to twice it: a hand's damping grows "
+        "several-fold with its grip force",
+    )
+    hand_stiffness_n_per_m: tuple[float, float] = param(
+        (50.0, 350.0), "Table 3's k_h = 175 N/m over the same range as its damping"
+    )
+    margin_1: float = param(
+        1.5,
+        "the limit the robot enforces is the envelope's least over 1.5 (a gain margin of 3.5 dB): "
+        "the linear model leaves out the valves' and seals' nonlinearity and the mismatch of each "
+        "instrument (10 % per parameter)",
     )

@@ -5,6 +5,7 @@ when the Table 3 impedances change."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -53,10 +54,27 @@ def test_beta_limit_is_finite_and_separates_stable_from_unstable(model: str) -> 
     assert lim == pytest.approx(limit_at(None, model), rel=1e-6)
 
 
-def test_the_valve_and_line_dynamics_do_not_raise_the_limit() -> None:
-    """Adding the spool, the tube delay and the sampling (``full``) to the ``paper`` model adds phase
-    lag: the limit does not go up."""
-    assert stability.beta_limit(model="full") <= stability.beta_limit(model="paper") * (1 + 1e-6)
+def with_injected_damping(b_n_s_per_m: float) -> RobotParams:
+    g = dataclasses.replace(NOMINAL.gains.grasper, master_damping_n_s_per_m=b_n_s_per_m)
+    return dataclasses.replace(NOMINAL, gains=dataclasses.replace(NOMINAL.gains, grasper=g))
+
+
+def test_the_valve_line_and_filter_dynamics_do_not_raise_the_limit() -> None:
+    """Adding the spool, the tube delay, the sampling and the controller's 20 Hz filter (``full``
+    without its injected damping) to the ``paper`` model adds phase lag: the limit does not go up."""
+    undamped = with_injected_damping(0.0)
+    assert stability.beta_limit(undamped, model="full") <= stability.beta_limit(model="paper") * (1 + 1e-6)
+
+
+def test_the_injected_damping_raises_the_limit_and_the_paper_model_ignores_it() -> None:
+    """The display's damping on the handle (gains.master_damping_n_s_per_m) raises the full model's
+    limit monotonically; the paper's loop has none, so its limit does not move."""
+    limits = [
+        stability.beta_limit(with_injected_damping(b), model="full") for b in (0.0, 100.0, 300.0, 500.0)
+    ]
+    assert all(b > 1.2 * a for a, b in itertools.pairwise(limits)), limits
+    paper = stability.beta_limit(model="paper")
+    assert stability.beta_limit(with_injected_damping(0.0), model="paper") == pytest.approx(paper, rel=1e-9)
 
 
 def test_the_default_beta_of_7_3_is_stable() -> None:

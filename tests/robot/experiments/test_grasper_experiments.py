@@ -50,35 +50,44 @@ def test_bilateral_grasp_displays_beta_times_the_estimate() -> None:
     assert m["rmse_estimation_mnm"] < 6.0
 
 
-def test_haptic_stability_reports_the_linear_limit_and_a_settled_loop_below_it() -> None:
-    """Section 6: beta_max is the (finite) limit of the full linear model, and the simulated loop at
-    0.9 beta_max settles; under the master's passivity guard the loop at 1.1 and 2 times beta_max
-    does not grow either."""
-    m = _run("haptic-stability")
-    assert math.isfinite(m["beta_max"])
-    assert m["beta_max"] > 0.0
-    assert m["beta_max"] == pytest.approx(stability.beta_limit(model="full"), rel=1e-9)
-    assert math.isfinite(m["beta_max_without_valve_and_line"])
-    assert isinstance(m["stable_at_0_9"], bool)
+def test_haptic_stability_reports_the_envelope_and_a_settled_loop_at_the_robots_limit() -> None:
+    """Section 6 over the envelope: beta_max is what the robot accepts (the least limit over the
+    margin), each point's linear limit is listed, the least corner's loop settles at 0.9 times its
+    limit, and at the robot's limit under the guard the points checked do not grow."""
+    from pneuma.robot.control import haptic_envelope
+    from pneuma.robot.experiments.registry import EXPERIMENTS
+
+    exp = EXPERIMENTS["haptic-stability"]
+    out = exp.run(exp.resolve({k: str(v) for k, v in exp.fast.items()}), lambda _: None)
+    m = out.metrics
+    env = haptic_envelope.envelope()
+    assert m["beta_max"] == pytest.approx(env.beta_max, rel=1e-12)
+    assert m["least_limit"] == pytest.approx(env.least.beta_limit, rel=1e-12)
+    assert m["table3_limit"] == pytest.approx(stability.beta_limit(model="full"), rel=1e-9)
     assert m["stable_at_0_9"] is True
     assert isinstance(m["unstable_at_1_1"], bool)
-    assert m["guarded_stable_at_1_1_and_2"] is True
+    assert m["guarded_growth_at_2_per_s"] < 0.01
+    rows = {r["point"]: r for r in out.table}
+    assert len(rows) == len(env.points)
+    checked = [r for r in rows.values() if r["growth at beta_max /s"] != "-"]
+    assert len(checked) == 4 and rows["table 3"] in checked
+    assert all(r["ripple mN m"] < 2.0 for r in checked), checked
 
 
 def test_bilateral_grasp_holds_the_jig_without_a_limit_cycle() -> None:
-    """At seed 001's beta = 12 on the sensor jig, the master's passivity guard keeps the 2 Hz limit
-    cycle out: the true torque's 1-10 Hz ripple within 2 mN m and no lost contact (without the
-    guard, as seed 001 has it: several mN m and the jaws let go), the handle still showing beta
-    times the estimate within 10 %, the gain kept whole."""
-    m = _run("grasp-bilateral")
+    """At seed 001's beta = 12 on the sensor jig (its 8 s run), no 2 Hz limit cycle: the true
+    torque's 1-10 Hz ripple within 2 mN m and no lost contact, the handle showing beta times the
+    estimate within 10 %, the gain kept whole. The display's damping does this by construction:
+    without the passivity guard too (seed 001's loop without that damping: several mN m, and the
+    jaws let go)."""
+    m = _run("grasp-bilateral", duration_s=8.0)
     assert m["torque_ripple_mnm"] <= 2.0
     assert m["contact_lost_s"] == 0.0
     assert m["display_ratio"] == pytest.approx(12.0, rel=0.1)
     assert m["gain_share_min"] == 1.0
-    assert m["dissipated_mj"] > 0.0, "the guard had work to do"
     from pneuma.robot.experiments.grasper import SETTLE_S, bilateral_run, holding_metrics
 
     raw = bilateral_run(12.0, math.radians(25.0), SETTLE_S + 3.0, lambda _: None, passivity=False)
     unguarded = holding_metrics(raw, raw["t_s"] > SETTLE_S + 0.5)
-    assert unguarded["torque_ripple_mnm"] > 2.0 * m["torque_ripple_mnm"]
-    assert unguarded["contact_lost_s"] > 0.1
+    assert unguarded["torque_ripple_mnm"] <= 2.0
+    assert unguarded["contact_lost_s"] == 0.0
