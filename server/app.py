@@ -57,8 +57,8 @@ WEB_DIR = Path(__file__).resolve().parent.parent / "web"
 STREAM_HZ_DEFAULT = 20.0
 STREAM_SHARE_S = 0.005
 """How old a state the streams may share: under the robot's publishing period (150 Hz, 6.7 ms)."""
-PAGE_SCRIPTS = ("keys.js", "gamepad.js")
-"""Injected into the operator and monitor pages, each with the page's nonce (both idle on a monitor)."""
+PAGE_SCRIPTS = ("keys.js", "gamepad.js", "view.js")
+"""Injected into the operator and monitor pages with the page's nonce (keys, pad idle on a monitor)."""
 BEARER = HTTPBearer(
     auto_error=False, description="A token from `pneuma token --role operator|monitor` (or `pneuma up`)."
 )

@@ -13,6 +13,7 @@ import time
 
 import pytest
 from conftest import ROBOT, Stack
+from pneuma.server.app import PAGE_SCRIPTS
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
@@ -360,8 +361,8 @@ def test_the_viser_page_has_its_own_policy_with_a_fresh_nonce(stack: Stack) -> N
         assert status == 200 and headers["x-frame-options"] == "DENY"
         csp = headers["content-security-policy"]
         nonce = csp.split("'nonce-", 1)[1].split("'", 1)[0]
-        scripts = "viser's script, the module it adds, keys.js, gamepad.js"
-        assert page.count(f'nonce="{nonce}"'.encode()) == 4, scripts
+        scripts = "viser's script and the module it adds, then PAGE_SCRIPTS"
+        assert page.count(f'nonce="{nonce}"'.encode()) == 2 + len(PAGE_SCRIPTS), scripts
         assert "'unsafe-eval'" not in csp and "frame-ancestors 'none'" in csp
         policies.append(nonce)
     assert policies[0] != policies[1]
