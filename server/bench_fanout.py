@@ -10,9 +10,9 @@ Starts ``pneuma up`` as a user would and measures, on the console's process (``p
    every page's scene updates/s (median and least), the operator's latency as a ratio to alone.
 
 In each phase the console's CPU share and the robot's loop (real-time ratio, lateness p99, from its
-``timing`` in ``/api/stats``). The pages and streams are :mod:`pneuma.server.page_load` clients in a
-process of their own (viser's protocol, no browser: fifty Chromiums do not fit on this host); the
-operator's requests are timed here.
+``timing`` in ``/api/stats``, read once a second: the median). The pages and streams are
+:mod:`pneuma.server.page_load` clients in a process of their own (viser's protocol, no browser: fifty
+Chromiums do not fit on this host); the operator's requests are timed here.
 """
 
 from __future__ import annotations
@@ -166,9 +166,13 @@ def _phase(up: Up, cpu: CpuMeter, monitors: int, window_s: float, out: Any) -> P
     clients.start()
     th = threading.Thread(target=drive, daemon=True)
     th.start()
-    th.join(window_s + 30)
+    timings = []
+    while th.is_alive():  # the robot's timing (a window of its own) once a second: the median
+        th.join(1.0)
+        timings.append(_robot_timing(up))
     pct, clients_pct = cpu.pct(), clients.pct()
-    rtr, late = _robot_timing(up)
+    rtr = statistics.median(t[0] for t in timings)
+    late = statistics.median(t[1] for t in timings)
     r = load.result()
     mon = r["monitor_hz"]
     return Phase(

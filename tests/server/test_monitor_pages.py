@@ -1,7 +1,8 @@
 """Monitor pages through a real console (``pneuma server`` and ``pneuma robot`` processes), each a
 viser WebSocket client of the page's public URL (server/page_load.py): with no page the scene computes
 no frame; with pages each page gets the scene's frames, and a page that stops reading does not slow
-the others; when the pages go, the scene stops again."""
+the others; when the pages go, the scene stops again. And one monitor page in Chromium (the browser
+tests' fixtures) draws the arm from the fan-out."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ import time
 from typing import Any
 
 from conftest import ROBOT, Stack
+from playwright.sync_api import BrowserContext, expect
 from pneuma.server.page_load import PageClient
+from test_browser import arm_fraction, browser, context, eventually, open_view, scene_pixels, status  # noqa: F401
 
 WINDOW_S = 3.0
 
@@ -75,3 +78,22 @@ def test_pages_get_every_frame_a_stalled_one_slows_none_and_no_page_no_work(stac
     wait_no_pages(stack)
     time.sleep(0.5)
     assert frames_over(stack, 1.0) == 0, "the scene went on computing after the last page closed"
+
+
+def test_a_monitor_page_in_a_browser_draws_the_arm_from_the_fanout(
+    context: BrowserContext,  # noqa: F811  (test_browser's fixture)
+    clean: Stack,
+) -> None:
+    """Chromium's viser client on the monitor view: the shared scene (the arm's meshes, the status)
+    comes from the fan-out's windows, its own text ("Monitor view") from its own connection."""
+    page = open_view(context, clean, "monitor", "carol")
+    expect(status(page)).to_contain_text("link live")
+    last: list[float] = []
+
+    def rendered() -> bool:
+        px = scene_pixels(page)
+        last[:] = [float(px.std()), arm_fraction(px)]
+        return px.std() > 5.0 and arm_fraction(px) > 0.002
+
+    eventually(rendered, lambda: f"the monitor page shows the arm (pixel std, arm share: {last})", 60.0)
+    assert stats(clean)["pages"] >= 1
