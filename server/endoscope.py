@@ -311,6 +311,8 @@ class Endoscope:
 
     def _run(self) -> None:
         while not self._stop.wait(1.0 / TICK_HZ):
+            if not self._pages:  # no page: nothing to put anywhere (the scene idles too)
+                continue
             try:
                 self.tick()
             except Exception as exc:  # a closing page must not end the others' cameras
