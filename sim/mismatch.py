@@ -1,7 +1,7 @@
 """The plant's true parameters: the nominal ones perturbed, reproducibly, by a seeded draw.
 
 Only physical quantities a real robot would get wrong are perturbed: masses, inertias, friction,
-springs, valve conductance and dead volumes. Geometry (link lengths) stays exact, as after a
+springs, valve conductance, the chambers' dead volumes, the tubes' volumes and the seals' drag. Geometry (link lengths) stays exact, as after a
 kinematic calibration.
 """
 
@@ -45,7 +45,23 @@ PERTURBED = (
     "dynamics.grasper.slave_viscosity_n_s_per_m",
     "dynamics.grasper.slave_coulomb_n",
     "dynamics.grasper.bellows_damping_n_s_per_m",
+    # drawn after the above, so that their draws stay what they were
+    "pneumatics.arm.J0.dead_volume_m3",
+    "pneumatics.arm.J1.dead_volume_m3",
+    "pneumatics.arm.J2.dead_volume_m3",
+    "pneumatics.arm.J3.dead_volume_m3",
+    "pneumatics.arm.J4.dead_volume_m3",
+    "pneumatics.arm.J5.dead_volume_m3",
+    "pneumatics.forceps.cylinder.dead_volume_m3",
+    "pneumatics.forceps.cylinder.seal_viscous_n_s_per_m",
+    "pneumatics.grasper.slave.dead_volume_m3",
+    "pneumatics.grasper.bellows_dead_volume_m3",
+    "pneumatics.arm.tube.inner_diameter_m",
+    "pneumatics.forceps.tube.inner_diameter_m",
+    "pneumatics.grasper.tube.inner_diameter_m",
 )
+"""A tube's bore is perturbed, not its length: its volume changes (as the square of the bore) and
+its transport delay, which the length sets, stays the nominal one the controllers compensate."""
 
 
 def _replace_path(obj: Any, path: list[str], fn: Any) -> Any:
