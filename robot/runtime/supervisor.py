@@ -286,7 +286,8 @@ class Supervisor(SupervisorBase):
 
     # --------------------------------------------------------------------------- instrument
     def set_haptic_gain(self, beta: float) -> Result:
-        """The haptic gain beta of seed 001 eq. (22), below the bilateral loop's stability limit."""
+        """The haptic gain beta of seed 001 eq. (22), at most :attr:`beta_max`
+        (robot/control/haptic_envelope.py)."""
         with self.lock:
             if not math.isfinite(beta) or beta < 0:
                 return Result(False, f"beta must be a finite number >= 0, got {beta}")
@@ -294,7 +295,8 @@ class Supervisor(SupervisorBase):
                 return Result(
                     False,
                     f"beta {beta:g} is above the stability limit {self.beta_max:.2f} "
-                    "of the bilateral loop (seed 001 section 6)",
+                    "of the bilateral loop (seed 001 section 6: its least over the haptic envelope, "
+                    "with a margin); valid: 0 to that limit",
                 )
             self.grasp.beta = beta
             self._event("haptic_gain", f"{beta:g}")

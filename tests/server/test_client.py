@@ -249,7 +249,7 @@ def test_refusals_raise_with_the_robots_reason(arm: Robot) -> None:
         arm.set_haptic_gain(beta)
     assert exc.value.reason == (
         f"beta {beta:g} is above the stability limit {st.haptic_gain_max:.2f} of the bilateral loop "
-        "(seed 001 section 6)"
+        "(seed 001 section 6: its least over the haptic envelope, with a margin); valid: 0 to that limit"
     )
     assert op(arm).haptic_gain == st.haptic_gain
 
