@@ -102,6 +102,8 @@ class Page:
     """Windows sent to it (the tap's as they came, and catch-ups)."""
     caught_up: int = 0
     """Of those, catch-ups: its first state, or a window after it had fallen behind."""
+    failed: bool = False
+    """The tap died (a message it could not serialise): the page is closed."""
 
 
 class Fanout:
@@ -153,8 +155,18 @@ class Fanout:
                 self._ready.set()
                 if self._loop is not None:
                     self._loop.call_soon_threadsafe(self._on_window, first, last, data)
+        except Exception as exc:  # viser's own producer fails the same way: said, and the pages go
+            print(f"pneuma server: monitor fan-out: {exc!r}", flush=True)
+            if self._loop is not None:
+                self._loop.call_soon_threadsafe(self._tap_failed)
+            raise
         finally:
             await gen.aclose()
+
+    def _tap_failed(self) -> None:
+        for p in self.pages:
+            p.failed = True
+            p.wake.set()
 
     def _start_tap(self) -> None:
         if self._tap is None or self._tap.done():
@@ -203,11 +215,15 @@ class Fanout:
         try:
             self._start_tap()
             while not self._ready.is_set():  # the tap's first window: the whole state, for its ids
+                if page.failed:
+                    raise RuntimeError("the fan-out's tap failed")
                 await asyncio.sleep(0.02)
             page.wake.set()
             while True:
                 await page.wake.wait()
                 page.wake.clear()
+                if page.failed:  # the page closes; viser's client reconnects and a new tap serves it
+                    raise RuntimeError("the fan-out's tap failed")
                 latest = self._latest
                 if latest is None:
                     continue
@@ -224,8 +240,9 @@ class Fanout:
                     await ws.send_bytes(data)
                 page.sent += 1
         except (TimeoutError, WebSocketDisconnect, RuntimeError, OSError):
+            why = "the scene's fan-out failed" if page.failed else "the page did not take its frames"
             with contextlib.suppress(Exception):
-                await ws.close(code=1011, reason="the page did not take its frames")
+                await ws.close(code=1011, reason=why)
         finally:
             self.pages.remove(page)
             if not self.pages:

@@ -151,3 +151,43 @@ def test_viser_runs_no_broadcast_for_a_fanout_connection(server: viser.ViserServ
     fanned = asyncio.run(first_windows(f"{fanout.FANOUT_PATH}y"))
     assert "IcosphereMessage" in plain and "ReplayDoneMessage" in plain
     assert "IcosphereMessage" not in fanned and "ReplayDoneMessage" not in fanned
+
+
+def test_a_tap_that_fails_closes_its_pages_and_the_next_page_gets_a_new_one(
+    server: viser.ViserServer, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A window the tap cannot serialise ends that tap (viser's own producer fails the same way):
+    its pages are closed (viser's client reconnects), and a page that comes next is served."""
+    frame = server.scene.add_frame("/moving")
+    fan = Fanout(server)
+    real_encode = fanout.encode
+    broken = [False]
+
+    def encode(messages: Any) -> bytes:
+        if broken[0] and any(getattr(m, "name", "") == "/moving" for m in messages):
+            raise ValueError("a message that cannot be serialised")
+        return real_encode(messages)
+
+    monkeypatch.setattr(fanout, "encode", encode)
+
+    async def main() -> tuple[FakePage, FakePage, int]:
+        first = FakePage()
+        task = asyncio.create_task(fan.feed(first, asyncio.Lock()))  # type: ignore[arg-type]
+        await until(lambda: bool(first.windows))
+        broken[0] = True
+        frame.position = (0.01, 0.0, 0.0)
+        await asyncio.wait_for(task, 10)  # the page's feed ends: its socket is closed
+        broken[0] = False
+        second = FakePage()
+        task = asyncio.create_task(fan.feed(second, asyncio.Lock()))  # type: ignore[arg-type]
+        await until(lambda: bool(second.windows))
+        frame.position = (0.02, 0.0, 0.0)
+        await until(lambda: (0.02, 0.0, 0.0) in second.positions("/moving"))
+        task.cancel()
+        await asyncio.gather(task, return_exceptions=True)
+        return first, second, len(fan.pages)
+
+    first, second, left = asyncio.run(main())
+    assert (0.01, 0.0, 0.0) not in first.positions("/moving")
+    assert second.positions("/moving")[0] == (0.01, 0.0, 0.0)  # its first state has the newest pose
+    assert left == 0
