@@ -26,7 +26,6 @@ import contextlib
 import html
 import json
 import secrets
-import time
 from pathlib import Path
 from typing import Annotated, Any
 from urllib.parse import urlencode
@@ -48,15 +47,13 @@ from pneuma.server.console import (
     pivot_rate_limits,
 )
 from pneuma.server.endoscope_api import add_endoscope_routes
-from pneuma.server.fanout import FANOUT_PATH
+from pneuma.server.fanout import FANOUT_PATH, SharedState
 from pneuma.server.guard import CONSOLE_COOKIE, PAGE_COOKIE, WebGuard, bearer, page_token, viser_csp
 from pneuma.server.stats import console_stats
 from pneuma.server.viewer import PageIdentity, Viewer
 
 WEB_DIR = Path(__file__).resolve().parent.parent / "web"
 STREAM_HZ_DEFAULT = 20.0
-STREAM_SHARE_S = 0.005
-"""How old a state the streams may share: under the robot's publishing period (150 Hz, 6.7 ms)."""
 PAGE_SCRIPTS = ("keys.js", "gamepad.js", "view.js")
 """Injected into the operator and monitor pages with the page's nonce (keys, pad idle on a monitor)."""
 BEARER = HTTPBearer(
@@ -271,16 +268,7 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
         else:
             await ws.close(code=4000 + status, reason=detail[:120])
 
-    streamed: dict[str, tuple[float, str]] = {}
-
-    def stream_text(robot_id: str) -> str:
-        """The state as the streams send it, made once per :data:`STREAM_SHARE_S` per robot and
-        shared by every stream of it (fifty streams are not fifty views)."""
-        now = time.monotonic()
-        kept = streamed.get(robot_id)
-        if kept is None or now - kept[0] > STREAM_SHARE_S:
-            kept = streamed[robot_id] = (now, console.state_view(robot_id).to_json())
-        return kept[1]
+    streamed = SharedState(console.state_view)
 
     @app.websocket("/api/robots/{robot_id}/stream")
     async def stream(ws: WebSocket, robot_id: str) -> None:
@@ -305,7 +293,7 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
         await ws.accept()
         try:
             while True:
-                await ws.send_text(stream_text(robot_id))
+                await ws.send_text(streamed.text(robot_id))
                 await asyncio.sleep(1.0 / hz)
         except (WebSocketDisconnect, RuntimeError, websockets.ConnectionClosed):
             return

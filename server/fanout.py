@@ -29,7 +29,7 @@ import concurrent.futures
 import contextlib
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -247,3 +247,23 @@ class Fanout:
             self.pages.remove(page)
             if not self.pages:
                 self._stop_tap()
+
+
+SHARED_STATE_S = 0.005
+"""How old a state the API streams may share: under the robot's publishing period (150 Hz, 6.7 ms)."""
+
+
+class SharedState:
+    """The state text the API streams send (``/api/robots/<id>/stream``), made at most once per
+    :data:`SHARED_STATE_S` per robot and shared by all its streams (fifty streams are not fifty views)."""
+
+    def __init__(self, view: Callable[[str], Any]) -> None:
+        self._view = view
+        self._kept: dict[str, tuple[float, str]] = {}
+
+    def text(self, robot_id: str) -> str:
+        now = time.monotonic()
+        kept = self._kept.get(robot_id)
+        if kept is None or now - kept[0] > SHARED_STATE_S:
+            kept = self._kept[robot_id] = (now, self._view(robot_id).to_json())
+        return kept[1]
