@@ -114,7 +114,8 @@ class Fanout:
         self.server = server
         self._ws = server._websock_server
         self.buffer = self._ws._broadcast_buffer
-        self._clients = _fanout_clients.setdefault(id(self.buffer), set())
+        self._clients: set[int] = set()
+        _fanout_clients[id(self.buffer)] = self._clients  # a new server's, never an old one's
         self._ws.on_client_connect(self._mark)
         self._ws.on_client_disconnect(self._unmark)
         self.pages: list[Page] = []
@@ -130,6 +131,12 @@ class Fanout:
         self._tap_id = 0
         """The tap's cursor id in viser's broadcast buffer: -1, -2, ... (clients count up from 0)."""
         self._ready = threading.Event()
+
+    def close(self) -> None:
+        """The viewer closes: the tap stops and the server's entry goes."""
+        self._stop_tap()
+        if _fanout_clients.get(id(self.buffer)) is self._clients:
+            del _fanout_clients[id(self.buffer)]
 
     # ------------------------------------------------------------------- viser's side
     async def _mark(self, conn: Any) -> None:

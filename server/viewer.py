@@ -123,6 +123,7 @@ class Viewer:
 
     def close(self) -> None:
         self.scene.stop()
+        self.fanout.close()
         self.refresher.stop()
         self.endoscope.stop()
         self.server.stop()

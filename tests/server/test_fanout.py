@@ -191,3 +191,14 @@ def test_a_tap_that_fails_closes_its_pages_and_the_next_page_gets_a_new_one(
     assert (0.01, 0.0, 0.0) not in first.positions("/moving")
     assert second.positions("/moving")[0] == (0.01, 0.0, 0.0)  # its first state has the newest pose
     assert left == 0
+
+
+def test_a_new_viewers_connections_never_inherit_an_old_servers_marks(server: viser.ViserServer) -> None:
+    """The fan-out marks are per viser server: one made anew starts with none (even where an old
+    server's buffer had the same id), and closing it drops them."""
+    buffer = server._websock_server._broadcast_buffer
+    fanout._fanout_clients[id(buffer)] = {0, 1}  # as a closed server's at the same address would be
+    fan = Fanout(server)
+    assert fanout._fanout_clients[id(buffer)] == set()
+    fan.close()
+    assert id(buffer) not in fanout._fanout_clients
