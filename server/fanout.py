@@ -130,6 +130,8 @@ class Fanout:
         self._tap: concurrent.futures.Future[None] | None = None
         self._tap_id = 0
         """The tap's cursor id in viser's broadcast buffer: -1, -2, ... (clients count up from 0)."""
+        self._page_cursor = -(10**9)
+        """The pages' cursor ids there, below the taps'."""
         self._ready = threading.Event()
 
     def close(self) -> None:
@@ -219,6 +221,11 @@ class Fanout:
         self._loop = asyncio.get_running_loop()
         page = Page(ws, lock)
         self.pages.append(page)
+        self._page_cursor -= 1
+        cursor = self._page_cursor
+        cursors = self.buffer.generator_cursors  # viser's purge floor: what each reader has
+        with self.buffer.buffer_lock:  # viser's purge reads them under it, from its own thread
+            cursors[cursor] = page.last_id  # a removal is never purged before a page behind has it
         try:
             self._start_tap()
             while not self._ready.is_set():  # the tap's first window: the whole state, for its ids
@@ -242,7 +249,7 @@ class Fanout:
                     page.caught_up += 1
                 else:
                     continue
-                page.last_id = last
+                page.last_id = cursors[cursor] = last
                 async with lock, asyncio.timeout(SEND_TIMEOUT_S):
                     await ws.send_bytes(data)
                 page.sent += 1
@@ -251,6 +258,8 @@ class Fanout:
             with contextlib.suppress(Exception):
                 await ws.close(code=1011, reason=why)
         finally:
+            with self.buffer.buffer_lock:
+                cursors.pop(cursor, None)
             self.pages.remove(page)
             if not self.pages:
                 self._stop_tap()

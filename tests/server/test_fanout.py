@@ -202,3 +202,32 @@ def test_a_new_viewers_connections_never_inherit_an_old_servers_marks(server: vi
     assert fanout._fanout_clients[id(buffer)] == set()
     fan.close()
     assert id(buffer) not in fanout._fanout_clients
+
+
+def test_a_removal_reaches_a_page_that_was_behind_when_viser_purged(server: viser.ViserServer) -> None:
+    """viser purges a removed node's messages once every reader has them (on each connect); a page
+    behind the tap is a reader too, so its catch-up (two windows behind: from viser's buffer, not the
+    tap's bytes) still carries the removal."""
+    doomed = server.scene.add_icosphere("/doomed", radius=0.01)
+    fan = Fanout(server)
+
+    async def main() -> FakePage:
+        slow = FakePage(stall=True)
+        task = asyncio.create_task(fan.feed(slow, asyncio.Lock()))  # type: ignore[arg-type]
+        await until(lambda: slow.started == 1)
+        doomed.remove()
+        await until(lambda: fan.windows >= 2)  # the tap has the removal ...
+        await asyncio.sleep(0.05)
+        server.scene.add_frame("/later")
+        await until(lambda: fan.windows >= 3)  # ... and a window after it: the page is two behind
+        server._run_garbage_collector()  # as when a page connects
+        slow.release()
+        await until(lambda: len(slow.windows) == 2)
+        task.cancel()
+        await asyncio.gather(task, return_exceptions=True)
+        return slow
+
+    slow = asyncio.run(main())
+    assert "IcosphereMessage" in slow.types(0)
+    removed = [m for m in decode_window(slow.windows[1]) if m["type"] == "RemoveSceneNodeMessage"]
+    assert [m["name"] for m in removed] == ["/doomed"]
