@@ -71,7 +71,18 @@ class FanoutBench:
         return math.nan if self.loaded is None else self.loaded.put_p99_ms / self.alone.put_p99_ms
 
     def as_dict(self) -> dict[str, Any]:
-        return {**asdict(self), "put_p99_ratio": self.put_p99_ratio}
+        """The figures, a phase's missing ones (NaN) as null (JSON has no NaN)."""
+        return _nulls({**asdict(self), "put_p99_ratio": self.put_p99_ratio})
+
+
+def _nulls(x: Any) -> Any:
+    if isinstance(x, float) and math.isnan(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _nulls(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_nulls(v) for v in x]
+    return x
 
 
 def console_process(up: Up) -> psutil.Process:
