@@ -26,8 +26,8 @@ from pneuma.server.bridge import RobotLink
 from pneuma.server.console import pivot_params
 from pneuma.server.fixed_text import FixedText, escape
 from pneuma.server.latency import observe_drawn
-from pneuma.server.urdf_pose import UrdfPoser
 from pneuma.server.legibility import ARROW_SIZE, GRID_CELL_COLOR, GRID_SECTION_COLOR, arrow_points
+from pneuma.server.urdf_pose import UrdfPoser
 from viser.extras import ViserUrdf
 
 STATUS_LINES = 4
