@@ -77,11 +77,29 @@ def growth_rate_per_s(x: np.ndarray, start_s: float, window_s: float = 1.0, tick
     return float(np.polyfit(times, np.log(rms), 1)[0])
 
 
+OSCILLATION_FLOOR_M = 5e-6
+"""An oscillation of the handle smaller than this (rms, in :data:`GROWTH_BAND_HZ`, over the run's
+last second) is not one, whatever its growth rate: 2.5 times the master encoder's 2 um resolution
+(seed 001 4), below what the robot itself can see. (A still grasp's nanometres have a log slope too.)"""
+
+
+def final_oscillation_m(x: np.ndarray, window_s: float = 1.0, tick_s: float = 1e-3) -> float:
+    """The rms of ``x``'s :data:`GROWTH_BAND_HZ` band over its last ``window_s``."""
+    sos = signal.butter(2, GROWTH_BAND_HZ, btype="band", fs=1.0 / tick_s, output="sos")
+    band = signal.sosfiltfilt(sos, x)[-round(window_s / tick_s) :]
+    return float(np.sqrt(np.mean(band * band)))
+
+
+def grows(rate_per_s: float, final_m: float, threshold_per_s: float) -> bool:
+    """An oscillation that grows: faster than the threshold, and large enough to be one."""
+    return rate_per_s >= threshold_per_s and final_m >= OSCILLATION_FLOOR_M
+
+
 def _scored_hold(
     beta: float, duration_s: float, mismatch: Mismatch, guarded: bool, grasp: stability.Grasp
-) -> tuple[float, float, float]:
+) -> tuple[float, float, float, float]:
     """One stability run (:func:`_hold_grasp`), scored after it settled: the growth rate of x_m's
-    oscillation (1/s), the true torque's ripple and its mean (mN m)."""
+    oscillation (1/s), the true torque's ripple and its mean (mN m), x_m's oscillation at the end (m)."""
     log = _hold_grasp(beta, duration_s, mismatch, lambda _: None, passivity=guarded, grasp=grasp)
     start_s = SETTLED_SHARE * duration_s
     after = log["t_s"] > start_s
@@ -89,12 +107,13 @@ def _scored_hold(
         growth_rate_per_s(log["x_m"], start_s=start_s),
         holding_metrics(log, after)["torque_ripple_mnm"],
         1e3 * float(np.mean(log["tau_true"][after])),
+        final_oscillation_m(log["x_m"]),
     )
 
 
 def _in_workers(
     jobs: list[tuple[Any, ...]], workers: int, progress: Progress
-) -> list[tuple[float, float, float]]:
+) -> list[tuple[float, float, float, float]]:
     """:func:`_scored_hold` of each job, in ``workers`` fresh processes (the runs are independent
     and deterministic: the result is the same as in this one, which ``workers`` 1 uses)."""
     if workers <= 1:
@@ -150,12 +169,14 @@ def run_stability(p: dict[str, float], progress: Progress) -> Outcome:
             "least_at": least.name,
             "table3_limit": env.points[0].beta_limit,
             "beta_max_paper_model": stability.beta_limit(model="paper"),
-            "stable_at_0_9": bool(rates[0] < threshold),
-            "unstable_at_1_1": bool(rates[1] >= threshold),
+            "stable_at_0_9": not grows(rates[0], held[0][2], threshold),
+            "unstable_at_1_1": grows(rates[1], held[1][2], threshold),
             "growth_at_0_9_per_s": rates[0],
             "growth_at_1_1_per_s": rates[1],
             "guarded_growth_at_2_per_s": rates[2],
-            "stable_at_beta_max": bool(max(at_max) < threshold),
+            "stable_at_beta_max": not any(
+                grows(r, h[2], threshold) for r, h in zip(at_max, held[3:], strict=True)
+            ),
             "growth_at_beta_max_per_s": max(at_max),
             "ripple_at_beta_max_mnm": max(h[0] for h in held[3:]),
         },
@@ -172,6 +193,7 @@ def run_stability(p: dict[str, float], progress: Progress) -> Outcome:
                 "growth at beta_max /s": growth.get(q.name, "-"),
                 "held mN m": ripple[q.name][1] if q.name in ripple else "-",
                 "ripple mN m": ripple[q.name][0] if q.name in ripple else "-",
+                "x_m osc um": 1e6 * ripple[q.name][2] if q.name in ripple else "-",
             }
             for q in env.points
         ),
