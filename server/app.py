@@ -22,7 +22,6 @@ the body cap, the security headers.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import html
 import json
 import secrets
@@ -47,8 +46,9 @@ from pneuma.server.console import (
     pivot_rate_limits,
 )
 from pneuma.server.endoscope_api import add_endoscope_routes
-from pneuma.server.fanout import FANOUT_PATH, SharedState
+from pneuma.server.fanout import SharedState
 from pneuma.server.guard import CONSOLE_COOKIE, PAGE_COOKIE, WebGuard, bearer, page_token, viser_csp
+from pneuma.server.page_proxy import proxy_page
 from pneuma.server.stats import console_stats
 from pneuma.server.viewer import PageIdentity, Viewer
 
@@ -401,56 +401,7 @@ def create_api(console: Console, viewers: dict[str, Viewer]) -> FastAPI:
         except ConsoleError as exc:
             await ws.close(code=4000 + exc.status, reason=exc.detail[:120])
             return
-        offered = [p for p in ws.scope.get("subprotocols", []) if p.startswith("viser-v")]
-        if not offered:
-            await ws.close(code=4400, reason="not a viser client (no viser-v* subprotocol)")
-            return
-        nonce = viewer.expect(pid)
-        fanout = viewer.fanout if view == "monitor" else None  # the shared scene from the fan-out
-        try:
-            upstream = await websockets.connect(
-                f"ws://127.0.0.1:{viewer.port}{FANOUT_PATH if fanout else '/pneuma/'}{nonce}",
-                subprotocols=[websockets.Subprotocol(offered[0])],
-                max_size=None,
-                compression=None,
-                open_timeout=5,
-            )
-        except (OSError, websockets.WebSocketException, TimeoutError) as exc:
-            await ws.close(code=1011, reason=f"scene unavailable: {exc}"[:120])
-            return
-        await ws.accept(subprotocol=upstream.subprotocol)
-        sending = asyncio.Lock()
-
-        async def down() -> None:
-            async for msg in upstream:
-                async with sending:
-                    if isinstance(msg, bytes):
-                        await ws.send_bytes(msg)
-                    else:
-                        await ws.send_text(msg)
-
-        async def up() -> None:
-            while True:
-                msg = await ws.receive()
-                if msg["type"] == "websocket.disconnect":
-                    return
-                if msg.get("bytes") is not None:
-                    await upstream.send(msg["bytes"])
-                elif msg.get("text") is not None:
-                    await upstream.send(msg["text"])
-
-        tasks = [asyncio.create_task(down()), asyncio.create_task(up())]
-        if fanout is not None:
-            tasks.append(asyncio.create_task(fanout.feed(ws, sending)))
-        try:
-            await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
-        finally:
-            for t in tasks:
-                t.cancel()
-            await asyncio.gather(*tasks, return_exceptions=True)
-            await upstream.close()
-            with contextlib.suppress(RuntimeError, WebSocketDisconnect):
-                await ws.close()
+        await proxy_page(ws, viewer, pid, monitor=view == "monitor")  # server/page_proxy.py
 
     # ---------------------------------------------------------------------------- landing
     @app.get("/", include_in_schema=False)
