@@ -145,6 +145,20 @@ LATENCY_PUT_HZ = 50.0
 """How often the latency phase puts a pivot target: a gamepad page's poll rate."""
 
 
+def pivot_ready(up: Up) -> Any:
+    """The console's robot, driven as an operator would before streaming: take control, enable,
+    home, register the RCM at the tip, pivot mode (a :class:`ConsoleRobot`)."""
+    from pneuma.robot.client.http_client import ConsoleRobot
+
+    arm = ConsoleRobot(up.base, up.token)
+    arm.take_control()
+    arm.enable()
+    arm.home(timeout_s=60)
+    arm.register_rcm(wait_still_s=30)
+    arm.set_mode("pivot")
+    return arm
+
+
 def _latency(up: Up, window_s: float, out: Any) -> dict[str, Any]:
     """Home, register the RCM, pivot; put targets at :data:`LATENCY_PUT_HZ` (a 2 deg yaw sinusoid at
     100 mm) for ``window_s``; the console's latency figures in ms (NaN where it has none)."""

@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import psutil
-from pneuma.server.bench import Up
+from pneuma.server.bench import Up, pivot_ready
 
 PUT_HZ = 50.0
 """How often the operator puts a pivot target (a gamepad page's poll rate)."""
@@ -205,7 +205,6 @@ def _phase(up: Up, cpu: CpuMeter, monitors: int, window_s: float, out: Any) -> P
 
 
 def run(monitors: int, window_s: float = 10.0, out: Any = print) -> FanoutBench:
-    from pneuma.robot.client.http_client import ConsoleRobot
 
     with tempfile.TemporaryDirectory(prefix="pneuma-bench-") as home:
         up = Up(home)
@@ -217,12 +216,7 @@ def run(monitors: int, window_s: float = 10.0, out: Any = print) -> FanoutBench:
             time.sleep(window_s)
             rtr, late = _robot_timing(up)
             idle = Phase(console_cpu_pct=cpu.pct(), robot_realtime_ratio=rtr, robot_lateness_p99_ms=late)
-            arm = ConsoleRobot(up.base, up.token)
-            arm.take_control()
-            arm.enable()
-            arm.home(timeout_s=60)
-            arm.register_rcm(wait_still_s=30)
-            arm.set_mode("pivot")
+            arm = pivot_ready(up)
             out(f"  operator alone: its page, pivot targets at {PUT_HZ:g} Hz for {window_s:g} s")
             alone = _phase(up, cpu, 0, window_s, out)
             loaded = None

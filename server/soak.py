@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from pneuma.server.bench import Up
+from pneuma.server.bench import Up, pivot_ready
 
 PAGE_FPS = 5
 """Animation frames per second each page may draw. The pages run on the console's own two cores under
@@ -150,7 +150,6 @@ def run(duration_s: float = 600.0, pages: int = 8, out: Callable[[str], None] = 
     import tempfile
 
     from pneuma.robot.client.base import RobotRefusedError
-    from pneuma.robot.client.http_client import ConsoleRobot
 
     with tempfile.TemporaryDirectory(prefix="pneuma-soak-") as home:
         up = Up(home)
@@ -163,12 +162,7 @@ def run(duration_s: float = 600.0, pages: int = 8, out: Callable[[str], None] = 
             browser.start()
             if not ready.wait(300):
                 raise RuntimeError("the monitor pages did not open within 300 s")
-            arm = ConsoleRobot(up.base, up.token)
-            arm.take_control()
-            arm.enable()
-            arm.home(timeout_s=60)
-            arm.register_rcm(wait_still_s=30)
-            arm.set_mode("pivot")
+            arm = pivot_ready(up)
             timeout_s = float(arm.info().servo_timeout_s)
             out(f"  streaming for {duration_s:.0f} s (robot servo watchdog {1e3 * timeout_s:.0f} ms)")
             watch.streaming = True
