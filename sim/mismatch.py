@@ -1,8 +1,8 @@
 """The plant's true parameters: the nominal ones perturbed, reproducibly, by a seeded draw.
 
 Only physical quantities a real robot would get wrong are perturbed: masses, inertias, friction,
-springs, valve conductance, the chambers' dead volumes, the tubes' volumes and the seals' drag. Geometry (link lengths) stays exact, as after a
-kinematic calibration.
+springs, valve conductance, the chambers' dead volumes, the tubes' volumes and the seals' drag.
+Geometry (link lengths) stays exact, as after a kinematic calibration.
 """
 
 from __future__ import annotations
