@@ -241,3 +241,15 @@ def withdraw(stack: Stack) -> None:
         with contextlib.suppress(AssertionError):
             stack.wait_state(lambda s: (s["pivot_measured"] or [0, 0, 1])[2] <= WITHDRAWN_M, timeout=20)
     stack.call("POST", f"{base}/mode", {"mode": "hold"}, who="alice")
+
+
+@pytest.fixture
+def server() -> Iterator[Any]:
+    """A real viser server on a free loopback port, stopped after the test."""
+    import viser
+
+    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        yield s
+    finally:
+        s.stop()

@@ -4,24 +4,13 @@ by joint, for the robot's own URDF (a mimic joint among them), and only changed 
 from __future__ import annotations
 
 import io
-from collections.abc import Iterator
 
 import numpy as np
-import pytest
 import viser
 import yourdfpy
 from pneuma.robot.model.urdf import build_urdf
 from pneuma.server.urdf_pose import UrdfPoser
 from viser.extras import ViserUrdf
-
-
-@pytest.fixture
-def server() -> Iterator[viser.ViserServer]:
-    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        yield s
-    finally:
-        s.stop()
 
 
 def test_poses_match_viser_urdf(server: viser.ViserServer) -> None:
