@@ -53,16 +53,20 @@ def corners(params: RobotParams = NOMINAL) -> list[tuple[str, Grasp]]:
         ("k", e.hand_stiffness_n_per_m),
     )
     out = [("table 3", TABLE_3)]
-    sl = params.grasper.slave
     for pick in itertools.product((0, 1), repeat=len(axes)):
         K, opening, m, c, k = (rng[i] for (_, rng), i in zip(axes, pick, strict=True))
         name = ", ".join(f"{a} {'hi' if i else 'lo'}" for (a, _), i in zip(axes, pick, strict=True))
-        # a soft object at a small opening cannot take Table 3's torque before the jaws shut: the
-        # torque that leaves a tenth of the crank's travel
-        room_m = 0.9 * sl.r_m - gm.piston_position(opening, sl)
-        torque = min(TABLE_3.torque_nm, K * room_m)
-        out.append((name, Grasp(K, opening, m, c, k, torque)))
+        out.append((name, Grasp(K, opening, m, c, k, held_torque_nm(K, opening, params))))
     return out
+
+
+def held_torque_nm(stiffness_nm_per_m: float, opening_rad: float, params: RobotParams = NOMINAL) -> float:
+    """The torque a grasp of the envelope is linearised at: Table 3's, or less where a soft object at
+    a small opening cannot take it before the jaws shut (the torque that leaves a tenth of the
+    crank's travel)."""
+    sl = params.grasper.slave
+    room_m = 0.9 * sl.r_m - gm.piston_position(opening_rad, sl)
+    return min(TABLE_3.torque_nm, stiffness_nm_per_m * room_m)
 
 
 @cache

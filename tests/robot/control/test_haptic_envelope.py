@@ -45,8 +45,7 @@ def test_the_least_over_the_box_is_at_a_corner() -> None:
 
     def limit(i: tuple[int, ...]) -> float:
         K, opening, m, c = (float(a[j]) for a, j in zip(axes, i, strict=True))
-        room = 0.9 * NOMINAL.grasper.slave.r_m - stability.gm.piston_position(opening)
-        g = stability.Grasp(K, opening, m, c, k_h, min(0.03, K * room))
+        g = stability.Grasp(K, opening, m, c, k_h, he.held_torque_nm(K, opening))
         return stability.beta_limit(grasp=g)
 
     grid = {i: limit(i) for i in itertools.product(range(3), repeat=4)}
