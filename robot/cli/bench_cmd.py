@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable, Iterable
 from typing import Any
 
 
@@ -115,12 +116,16 @@ def _fanout(args: argparse.Namespace, out: Any) -> int:
     window_s = 10.0 if args.window is None else args.window
     if window_s < 2.0:
         raise ParameterError(f"--window {window_s}: at least 2 s a phase")
-    r = bench_fanout.run(args.monitors, window_s=window_s, out=out)
+    return _emit(args, bench_fanout.run(args.monitors, window_s=window_s, out=out), bench_fanout.table)
+
+
+def _emit(args: argparse.Namespace, result: Any, table: Callable[[Any], Iterable[str]]) -> int:
+    """A bench's result: as JSON with --json, else its table's lines."""
     if args.json:
-        print(json.dumps(r.as_dict(), indent=2))
-        return 0
-    for line in bench_fanout.table(r):
-        print(line)
+        print(json.dumps(result.as_dict(), indent=2))
+    else:
+        for line in table(result):
+            print(line)
     return 0
 
 
@@ -136,13 +141,7 @@ def _robot(args: argparse.Namespace) -> int:
             f"--window {window_s}: at least 1 s (the robot publishes its timing every 0.5 s)"
         )
     out = bench.progress_to_stderr if args.json else print
-    result = bench.run(runs=args.runs, window_s=window_s, out=out)
-    if args.json:
-        print(json.dumps(result.as_dict(), indent=2))
-        return 0
-    for line in bench.table(result):
-        print(line)
-    return 0
+    return _emit(args, bench.run(runs=args.runs, window_s=window_s, out=out), bench.table)
 
 
 def _soak(args: argparse.Namespace) -> int:
