@@ -62,15 +62,19 @@ GROWTH_BAND_HZ = (0.5, 20.0)
 creep toward their grip (0.2 Hz), which is not an oscillation."""
 
 
-def growth_rate_per_s(x: np.ndarray, start_s: float, window_s: float = 1.0, tick_s: float = 1e-3) -> float:
-    """Slope of the log of the windowed rms of ``x``'s :data:`GROWTH_BAND_HZ` band from
-    ``start_s`` on: > 0 grows, < 0 decays, about 0 a steady (friction) limit cycle."""
+def oscillation_band(x: np.ndarray, tick_s: float = 1e-3) -> np.ndarray:
+    """``x``'s :data:`GROWTH_BAND_HZ` band (zero-phase)."""
     sos = signal.butter(2, GROWTH_BAND_HZ, btype="band", fs=1.0 / tick_s, output="sos")
-    band = signal.sosfiltfilt(sos, x)
+    return np.asarray(signal.sosfiltfilt(sos, x))
+
+
+def growth_rate_per_s(band: np.ndarray, start_s: float, window_s: float = 1.0, tick_s: float = 1e-3) -> float:
+    """Slope of the log of the windowed rms of an :func:`oscillation_band` from ``start_s`` on:
+    > 0 grows, < 0 decays, about 0 a steady (friction) limit cycle."""
     w = round(window_s / tick_s)
     first = round(start_s / tick_s)
     rms = []
-    for k in range(first, len(x) - w + 1, w):
+    for k in range(first, len(band) - w + 1, w):
         seg = band[k : k + w]
         rms.append(max(float(np.sqrt(np.mean(seg * seg))), 1e-12))
     times = window_s * np.arange(len(rms))
@@ -83,11 +87,10 @@ last second) is not one, whatever its growth rate: 2.5 times the master encoder'
 (seed 001 4), below what the robot itself can see. (A still grasp's nanometres have a log slope too.)"""
 
 
-def final_oscillation_m(x: np.ndarray, window_s: float = 1.0, tick_s: float = 1e-3) -> float:
-    """The rms of ``x``'s :data:`GROWTH_BAND_HZ` band over its last ``window_s``."""
-    sos = signal.butter(2, GROWTH_BAND_HZ, btype="band", fs=1.0 / tick_s, output="sos")
-    band = signal.sosfiltfilt(sos, x)[-round(window_s / tick_s) :]
-    return float(np.sqrt(np.mean(band * band)))
+def final_oscillation_m(band: np.ndarray, window_s: float = 1.0, tick_s: float = 1e-3) -> float:
+    """The rms of an :func:`oscillation_band` over its last ``window_s``."""
+    last = band[-round(window_s / tick_s) :]
+    return float(np.sqrt(np.mean(last * last)))
 
 
 def grows(rate_per_s: float, final_m: float, threshold_per_s: float) -> bool:
@@ -103,11 +106,12 @@ def _scored_hold(
     log = _hold_grasp(beta, duration_s, mismatch, lambda _: None, passivity=guarded, grasp=grasp)
     start_s = SETTLED_SHARE * duration_s
     after = log["t_s"] > start_s
+    band = oscillation_band(log["x_m"])
     return (
-        growth_rate_per_s(log["x_m"], start_s=start_s),
+        growth_rate_per_s(band, start_s=start_s),
         holding_metrics(log, after)["torque_ripple_mnm"],
         1e3 * float(np.mean(log["tau_true"][after])),
-        final_oscillation_m(log["x_m"]),
+        final_oscillation_m(band),
     )
 
 
