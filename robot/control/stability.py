@@ -64,18 +64,13 @@ class Grasp:
 TABLE_3 = Grasp()
 
 
-def operating_point(
-    params: RobotParams = NOMINAL,
-    angle_deg: float | None = None,
-    torque_nm: float | None = None,
-    grasp: Grasp = TABLE_3,
-) -> BilateralPlantPoint:
-    """``grasp`` (its opening and torque, or ``angle_deg`` and ``torque_nm``). Chamber pressures
-    P10, P20 of Table 3 (gauge there)."""
-    torque_nm = grasp.torque_nm if torque_nm is None else torque_nm
+def operating_point(params: RobotParams = NOMINAL, grasp: Grasp = TABLE_3) -> BilateralPlantPoint:
+    """``grasp`` at its opening, holding its torque. Chamber pressures P10, P20 of Table 3 (gauge
+    there)."""
+    torque_nm = grasp.torque_nm
     sl, ms = params.grasper.slave, params.grasper.master
     atm = params.pneumatics.air.atmosphere_pa
-    x_c = gm.piston_position(grasp.opening_rad if angle_deg is None else math.radians(angle_deg), sl)
+    x_c = gm.piston_position(grasp.opening_rad, sl)
     K_o = grasp.object_stiffness_nm_per_m
     x_s = x_c + torque_nm / K_o
     x_m = x_s / params.grasper.alpha_1

@@ -127,7 +127,7 @@ def test_a_more_damped_bellows_in_the_params_raises_beta_limit(model: str) -> No
 def test_operating_point_is_a_grasp_of_the_table3_organ() -> None:
     """The linearisation point holds the asked torque: the piston is past the contact by
     tau / K_o, the master at x_s / alpha, and the master carries the hand of Table 3."""
-    op = stability.operating_point(angle_deg=25.0, torque_nm=0.03)
+    op = stability.operating_point(grasp=stability.Grasp(opening_rad=math.radians(25.0), torque_nm=0.03))
     x_c = gm.piston_position(math.radians(25.0))
     assert op.x_s_m == pytest.approx(x_c + 0.03 / op.K_o_nm_per_m)
     assert op.x_m_m == pytest.approx(op.x_s_m / NOMINAL.grasper.alpha_1)
