@@ -44,19 +44,23 @@ CAMERA = {
 }
 
 
-def scene_moves(window: bytes, zstd: zstandard.ZstdDecompressor) -> bool:
-    """Whether one of viser's message windows sets a scene node's pose."""
+def inflate(window: bytes, zstd: zstandard.ZstdDecompressor) -> bytes:
+    """One of viser's message windows, decompressed: its msgpack (the 16-byte header gives the
+    sizes)."""
     size = int.from_bytes(window[0:8], "little")
     csize = int.from_bytes(window[8:16], "little")
-    inner = zstd.decompress(window[16 : 16 + csize], max_output_size=size)
+    return bytes(zstd.decompress(window[16 : 16 + csize], max_output_size=size))
+
+
+def scene_moves(window: bytes, zstd: zstandard.ZstdDecompressor) -> bool:
+    """Whether one of viser's message windows sets a scene node's pose."""
+    inner = inflate(window, zstd)
     return any(m in inner for m in SCENE_MOVES)
 
 
 def decode_window(window: bytes) -> list[dict[str, Any]]:
     """The messages of one window, as dicts (for tests; binary buffers left as placeholders)."""
-    size = int.from_bytes(window[0:8], "little")
-    csize = int.from_bytes(window[8:16], "little")
-    inner = zstandard.ZstdDecompressor().decompress(window[16 : 16 + csize], max_output_size=size)
+    inner = inflate(window, zstandard.ZstdDecompressor())
     return list(msgspec.msgpack.decode(inner)["messages"])
 
 
