@@ -28,6 +28,13 @@ FAKE_PAD_JS = """(() => {
     timestamp: performance.now(), axes: pad.axes.slice(), buttons: pad.buttons.map((b) => ({...b}))});
   Object.defineProperty(navigator, "getGamepads", {configurable: true,
                                                    value: () => [pad.connected ? now() : null]});
+  // the page's visibility and focus are the test's too: a headless window's own can change under a
+  // loaded host (a real blur with no focus after it, seen in CI), which is not what a step tests
+  const view = {visible: true, focused: true};
+  window.pneumaView = view;
+  Object.defineProperty(document, "visibilityState", {configurable: true,
+                                                      get: () => (view.visible ? "visible" : "hidden")});
+  Object.defineProperty(document, "hasFocus", {configurable: true, value: () => view.focused});
 })();"""
 PAD_STATE_JS = "() => JSON.stringify(window.PNEUMA_PAD.state)"
 HOLD_S = 2.0
@@ -121,10 +128,7 @@ def press(page: Page, axes: tuple[float, float, float, float]) -> None:
 def drives_yaw(page: Page, s: Stack, stick_x: float) -> None:
     """A fresh press of the deadman with the left stick at ``stick_x`` moves the yaw target the
     other way (stick right is right on the screen: -yaw, as the right arrow key), and nothing else.
-    A tripped watchdog (the robot in hold, the page refused) is set up again and pressed anew. The
-    page is brought to the front first: in a browser other tests have used, a page behind another
-    can be hidden or unfocused for real, which the script rightly takes as a stop."""
-    page.bring_to_front()
+    A tripped watchdog (the robot in hold, the page refused) is set up again and pressed anew."""
     t0 = [pivoting(s)]
     press(page, (stick_x, 0, 0, 0))
 
@@ -167,18 +171,16 @@ def test_the_deadman_gates_the_sticks(context: BrowserContext, clean: Stack) -> 
     assert "deadman released" in page.locator("#pneuma-gamepad-state").inner_text()
 
     drives_yaw(page, s, -1.0)
-    hide = """() => {
-      Object.defineProperty(document, "visibilityState", {configurable: true, get: () => "hidden"});
-      document.dispatchEvent(new Event("visibilitychange")); }"""
+    hide = "() => { pneumaView.visible = false; document.dispatchEvent(new Event('visibilitychange')); }"
     holds(s, "page hidden, deadman held", lambda: page.evaluate(hide), hold_s=1.0)
-    page.evaluate("() => { delete document.visibilityState; }")  # the prototype's again: visible
+    page.evaluate("() => { window.pneumaView.visible = true; }")
 
     drives_yaw(page, s, 1.0)
-    unfocus = "() => { document.hasFocus = () => false; window.dispatchEvent(new Event('blur')); }"
+    unfocus = "() => { window.pneumaView.focused = false; window.dispatchEvent(new Event('blur')); }"
     holds(s, "window blurred", lambda: page.evaluate(unfocus), 1.0)
     holds(s, "a fresh press on a blurred page", lambda: press(page, (1.0, 0, 0, 0)), 1.0)
 
-    page.evaluate("() => { delete document.hasFocus; }")  # the prototype's again: focused
+    page.evaluate("() => { window.pneumaView.focused = true; }")
     drives_yaw(page, s, -1.0)
     holds(s, "pad disconnected", lambda: page.evaluate("() => { window.pneumaPad.connected = false; }"), 1.0)
 

@@ -83,8 +83,8 @@
     const pressed = held && !state.held;
     state.held = p ? held : true;
     if (!p) return stop("no gamepad");
-    const seen = document.visibilityState === "visible" && document.hasFocus();
-    if (!seen) return stop("page hidden or not focused");
+    if (document.visibilityState !== "visible") return stop("page hidden");
+    if (!document.hasFocus()) return stop("window not focused");
     if (!held) return stop("deadman released");
     if (pressed) {
       state.armed = true;
