@@ -50,6 +50,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="cut what leaves by this network interface (the slow link to a remote site) to the rates of "
         "robot/node/config.py's REMOTE_RATES_HZ (repeatable; the other interfaces untouched)",
     )
+    p.add_argument(
+        "--robot",
+        action="append",
+        metavar="ID",
+        default=[],
+        help="a robot whose streams --downsample-on cuts (repeatable; the robot-<id> certificates "
+        "in --certs are added)",
+    )
     p.add_argument("--print-acl", action="store_true", help="print the access-control section and exit")
 
 
@@ -78,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(rules, indent=2))
         return 0
     try:
-        conf = router_config(listen, tls, rules, args.connect, args.downsample_on)
+        robot_ids = [*args.robot, *(r.removeprefix("robot-") for r in roles if r.startswith("robot-"))]
+        conf = router_config(listen, tls, rules, args.connect, args.downsample_on, robot_ids)
         session = zenoh.open(conf)
     except (zenoh.ZError, ValueError) as exc:
         raise ParameterError(f"cannot start the router on {', '.join(listen)}: {exc}") from None
@@ -93,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         access = ", ".join(roles)
     if args.downsample_on:
-        access += f"; downsampling out of {', '.join(args.downsample_on)}"
+        cut = ", ".join(sorted(set(robot_ids)))
+        access += f"; downsampling out of {', '.join(args.downsample_on)} for {cut}"
     stop = stop_on_signals()
     print(
         f"pneuma router: ready (a router-mode session of Zenoh's Python binding, {engine}; "

@@ -82,17 +82,18 @@ def router_config(
     acl: dict[str, Any] | None = None,
     connect: list[str] | None = None,
     downsample_on: list[str] | None = None,
+    robot_ids: list[str] | None = None,
 ) -> zenoh.Config:
     """``pneuma router``: a Zenoh router listening on ``listen`` (``tls/`` with ``tls``, clients
     required to show a certificate of the same CA), with ``acl`` as its ``access_control``;
     joined to the routers at ``connect`` (a remote site's router to its site's); with
     ``downsample_on``, what it sends out of those network interfaces is cut to
-    :data:`REMOTE_RATES_HZ` (:func:`downsampling`)."""
+    :data:`REMOTE_RATES_HZ`, each of ``robot_ids``' streams on its own (:func:`downsampling`)."""
     conf = _base("router", tls)
     conf.insert_json5("listen/endpoints", _list([_link(e, tls) for e in listen]))
     conf.insert_json5("connect/endpoints", _list([_link(e, tls) for e in connect or []]))
     if downsample_on:
-        conf.insert_json5("downsampling", json.dumps(downsampling(downsample_on)))
+        conf.insert_json5("downsampling", json.dumps(downsampling(downsample_on, robot_ids or [])))
     conf.insert_json5("transport/link/tx/queue/size/data", str(TX_QUEUE_BATCHES))
     conf.insert_json5("transport/link/tx/lease", str(ROUTED_LEASE_MS))
     if acl is not None:
@@ -116,12 +117,26 @@ at full rate a 1 Mbit/s link carries a third of it, ever later (``tests/robot/no
 docs/network.md)."""
 
 
-def downsampling(interfaces: list[str]) -> list[dict[str, Any]]:
+def downsampling(interfaces: list[str], robot_ids: list[str]) -> list[dict[str, Any]]:
     """Zenoh's ``downsampling`` section (DEFAULT_CONFIG.json5, 1.x): puts leaving by ``interfaces``
-    at :data:`REMOTE_RATES_HZ`; the other interfaces (the robots' own LAN) untouched."""
+    at :data:`REMOTE_RATES_HZ`; the other interfaces (the robots' own LAN) untouched.
+
+    One rule per robot and key: Zenoh keeps one rate window per rule, shared by every key the rule
+    matches, so one rule for all robots (``pneuma/*/arm/measured_js``) would let through only the
+    robot that publishes first after each window (measured: two robots at 150 Hz, one at 10 Hz,
+    the other at 0). Hence the robots are named."""
     if not interfaces or any(not i or "/" in i for i in interfaces):
         raise ValueError(f"downsampling interfaces {interfaces!r}: give network interface names, e.g. eth1")
-    rules = [{"key_expr": f"{K.PREFIX}/*/{suffix}", "freq": hz} for suffix, hz in REMOTE_RATES_HZ.items()]
+    if not robot_ids:
+        raise ValueError(
+            "downsampling needs the robot ids (robot certificates in --certs, or --robot ID): Zenoh "
+            "keeps one rate window per rule, so one rule for every robot would pass one robot's streams"
+        )
+    rules = [
+        {"key_expr": K.key(rid, suffix), "freq": hz}
+        for rid in sorted(set(robot_ids))
+        for suffix, hz in REMOTE_RATES_HZ.items()
+    ]
     return [
         {
             "id": "remote_site",

@@ -238,11 +238,13 @@ class Site:
         seen = self.robots().get(robot_id)
         return seen is not None and bool(seen["online"])
 
-    def recorder(self, seconds: float, ns: str = "mon", router: str | None = None) -> Proc:
-        """``pneuma record`` of arm1 for ``seconds`` from namespace ``ns`` (through ``router``,
+    def recorder(
+        self, seconds: float, ns: str = "mon", router: str | None = None, robot: str = "arm1"
+    ) -> Proc:
+        """``pneuma record`` of ``robot`` for ``seconds`` from namespace ``ns`` (through ``router``,
         default the site's router)."""
         out = Path(self.env["PNEUMA_HOME"]) / f"rec-{time.monotonic_ns()}.mcap"
-        argv = ["record", "--id", "arm1", "--out", str(out), "--duration", str(seconds)]
+        argv = ["record", "--id", robot, "--out", str(out), "--duration", str(seconds)]
         argv += ["--router", router or f"tcp/{_host(ns)}:{self.port}", "--certs", str(self.certs)]
         return Proc(argv, self.env, in_ns(ns))
 
@@ -522,12 +524,14 @@ def test_a_remote_site_monitors_within_1_mbit_and_a_lan_recorder_records_150_hz_
         assert "a remote site's router" in banner and "as monitor" in banner, banner
         window_s = 3.0
         far = site.recorder(window_s + 1.0, "far", f"tcp/127.0.0.1:{far_port}")
+        far2 = site.recorder(window_s + 1.0, "far", f"tcp/127.0.0.1:{far_port}", robot="arm2")
         lan = site.recorder(window_s + 1.0)
         far.wait_for("recording to")
+        far2.wait_for("recording to")
         tx0, t0 = _tx_bytes(dev), time.monotonic()
         time.sleep(window_s)
         link_mbit_s = (_tx_bytes(dev) - tx0) * 8 / (time.monotonic() - t0) / 1e6
-        far_text, lan_text = far.output(), lan.output()
+        far_text, far2_text, lan_text = far.output(), far2.output(), lan.output()
     finally:
         remote.stop()
         subprocess.run(["tc", "qdisc", "del", "dev", dev, "root"], capture_output=True)
@@ -543,5 +547,13 @@ def test_a_remote_site_monitors_within_1_mbit_and_a_lan_recorder_records_150_hz_
     assert link_mbit_s < 1.0, f"{link_mbit_s:.2f} Mbit/s on a 1 Mbit/s link"
     assert 0 < far_hz[js] <= REMOTE_RATES_HZ["arm/measured_js"] * 1.5, far_text
     assert far_hz["pneuma/arm1/operating_state"] > 10, "operating_state is not downsampled (20 Hz)"
+    js2 = "pneuma/arm2/arm/measured_js"  # each robot at its own rate: one window for both starved one
+    far2_hz = _rates_hz(far2_text)
+    site.figures["remote_arm2_measured_js_hz"] = far2_hz.get(js2, 0.0)
+    assert (
+        REMOTE_RATES_HZ["arm/measured_js"] * 0.5
+        <= far2_hz.get(js2, 0.0)
+        <= REMOTE_RATES_HZ["arm/measured_js"] * 1.5
+    ), far2_text
     assert lan_hz[js] > 100, f"the LAN's own stream was cut: {lan_text}"
     assert "no gaps: every topic's seq is contiguous" in lan_text, lan_text
