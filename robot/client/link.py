@@ -1,9 +1,15 @@
 """A robot on Zenoh, seen from a commander: its latest messages, its info, its commands, a pivot stream.
 
-Only what the wire schema's key table names is kept (``robot/protocol/topics.py``): each message
-bounded in bytes and nesting depth and validated on arrival, the newest one per key; anything else
-under the robot's keys (a key the table does not name, an oversized, too deep or malformed message)
-is dropped and counted per reason (:meth:`RobotLink.dropped`), so a peer cannot grow what is kept.
+Only what the wire schema's key table names is heard (``robot/protocol/topics.py``), one subscriber a
+key, so a key the table does not name never reaches the commander and cannot grow what it keeps.
+Every message is bounded in bytes and nesting depth and validated before it is kept; an oversized,
+too deep or malformed one is dropped and counted per reason (:meth:`RobotLink.dropped`).
+
+The operating state, the events and the command log are taken as they arrive (every event is kept,
+the state's arrival says whether the robot is live). The other state keys (150 Hz each, about 1,100
+samples a second together) wait in Zenoh, the newest one a key (a ring of one), and are decoded only
+when :meth:`RobotLink.latest` reads them: a commander nobody watches does no work for them, and one
+that draws at 40 Hz decodes 40 a second. A malformed one is counted when it is read.
 
 A pivot target set with :attr:`RobotLink.target` is sent on ``pivot/servo_jp`` by
 :meth:`RobotLink.stream_once`, which the owner calls at ``STREAM_HZ`` while the robot is in pivot mode
@@ -43,6 +49,9 @@ REPLY_HOLD_S = 1.0
 older by the robot's clock (they publish at 20 Hz; a loaded host delays them by hundreds of ms)."""
 
 M = TypeVar("M", bound=P.Message)
+
+ARRIVING = (P.OPERATING_STATE, P.EVENTS, P.COMMAND_LOG)
+"""The keys taken as they arrive; every other published key is read when asked for."""
 
 
 @dataclass(frozen=True)
@@ -91,7 +100,16 @@ class RobotLink:
         leaves pivot mode or the target is cleared); the robot's watchdog is 50 ms."""
         self._commander: Any = None
         self._prefix_len = len(P.key(robot_id)) + 1
-        self._sub = session.declare_subscriber(P.key(robot_id, "**"), self._on_sample)
+        self._subs = [
+            session.declare_subscriber(P.key(robot_id, suffix), self._on_sample) for suffix in ARRIVING
+        ]
+        self._rings: dict[str, Any] = {
+            suffix: session.declare_subscriber(P.key(robot_id, suffix), zenoh.handlers.RingChannel(1))
+            for suffix in P.PUBLISHED
+            if suffix not in ARRIVING
+        }
+        """Key suffix -> its subscriber, holding the newest sample not yet read."""
+        self._read_lock = threading.Lock()
         self._servo_key = P.key(robot_id, P.PIVOT_SERVO_JP)
         self._servo_pub = session.declare_publisher(
             self._servo_key,
@@ -102,8 +120,6 @@ class RobotLink:
     # ------------------------------------------------------------------------------ inbound
     def _on_sample(self, sample: zenoh.Sample) -> None:
         suffix = str(sample.key_expr)[self._prefix_len :]
-        if suffix in P.TO_ROBOT:
-            return  # a commander's stream to the robot (this console's own, or another's)
         try:
             msg = P.decode_published(suffix, sample.payload.to_bytes())
         except P.DroppedError as exc:
@@ -129,6 +145,12 @@ class RobotLink:
 
     def latest(self, suffix: str, model: type[M]) -> M | None:
         """The newest valid message on ``suffix`` if it is a ``model``; None if none has come."""
+        ring = self._rings.get(suffix)
+        if ring is not None:
+            with self._read_lock:  # one reader decodes a waiting sample; the others see its result
+                sample = ring.try_recv()
+                if sample is not None:
+                    self._on_sample(sample)
         kept = self._latest.get(suffix)
         return kept[1] if kept is not None and isinstance(kept[1], model) else None
 
@@ -289,6 +311,6 @@ class RobotLink:
 
     def close(self) -> None:
         self.set_commander(False)
-        for obj in (self._sub, self._servo_pub):
+        for obj in (*self._subs, *self._rings.values(), self._servo_pub):
             with contextlib.suppress(zenoh.ZError):
                 obj.undeclare()

@@ -203,9 +203,10 @@ class RobotStats(Message):
     )
     latency_warning: str = Field(default="", description="Why a latency is past 100 ms ('' if none).")
     dropped: dict[str, int] = Field(
-        description="Messages under pneuma/<id>/ dropped, per reason: unknown_key (not in the wire "
-        "schema's key table), too_large, too_deep (bytes or JSON nesting over the bound, unread), "
-        "invalid (not its key's message)."
+        description="Messages under pneuma/<id>/ dropped, per reason: too_large, too_deep (bytes or "
+        "JSON nesting over the bound, unread), invalid (not its key's message); unknown_key stays 0 "
+        "(the console hears only the wire schema's key table). The operating state, events and command "
+        "log are counted as they arrive, the other keys as they are read."
     )
     last_drop: str = Field(description="The reason and key of the last message dropped ('' if none).")
 

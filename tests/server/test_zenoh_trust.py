@@ -1,6 +1,7 @@
-"""The console trusts nothing from Zenoh: a peer's malformed, oversized, too deep or junk messages are
-dropped and counted, never kept; a robot is listed only while its liveliness token and a valid info
-are there, and its viewer goes with its token; the robot ids a peer may announce are bounded.
+"""The console trusts nothing from Zenoh: a peer's malformed, oversized or too deep messages are
+dropped and counted, never kept, and junk keys are never heard; a robot is listed only while its
+liveliness token and a valid info are there, and its viewer goes with its token; the robot ids a
+peer may announce are bounded.
 
 The real console (``pneuma.server.service.build``, its HTTP app served by uvicorn on a loopback port)
 on one real Zenoh session, connected over loopback to a peer session that plays the robots."""
@@ -212,7 +213,9 @@ def console(tmp_path: Path) -> Iterator[Console]:
     yield from start_console(tmp_path, LIMITS)
 
 
-def test_malformed_oversized_deep_and_junk_messages_are_dropped_and_counted(console: Console) -> None:
+def test_malformed_oversized_and_deep_messages_are_dropped_and_counted_and_junk_keys_never_heard(
+    console: Console,
+) -> None:
     c = console
     c.robots.announce("fuzz", valid_info)
     until(lambda: "fuzz" in c.listed(), "fuzz listed")
@@ -236,9 +239,12 @@ def test_malformed_oversized_deep_and_junk_messages_are_dropped_and_counted(cons
     for i in range(n_junk):
         c.robots.put("fuzz", f"junk/{i}", b"{}")
     c.robots.put("fuzz", P.ARM_MEASURED_JS, b'{"position": "not a list"}')
-    expected = {"invalid": len(bad["invalid"]) + 1, "too_large": 1, "too_deep": 2, "unknown_key": n_junk}
+    # the console subscribes to the table's keys alone: the junk never reaches it; the arm's state
+    # waits in Zenoh until a reader asks for it (the state view does), and is counted then
+    expected = {"invalid": len(bad["invalid"]) + 1, "too_large": 1, "too_deep": 2, "unknown_key": 0}
 
     def counted() -> bool:
+        c.get("/api/robots/fuzz/state")
         return bool(c.stats()["robots"]["fuzz"]["dropped"] == expected)
 
     until(counted, f"the drops counted as {expected} (last: {c.stats()['robots']['fuzz']})")
@@ -252,6 +258,7 @@ def test_malformed_oversized_deep_and_junk_messages_are_dropped_and_counted(cons
     assert view["operating_state"]["seq"] == 1 and view["arm_js"] is None, view
     link = c.service.console.bridge.links["fuzz"]
     assert link.latest("junk/0", P.Message) is None
+    assert set(link._latest) <= set(P.PUBLISHED), sorted(link._latest)
     c.robots.put("fuzz", P.OPERATING_STATE, operating_state(3).to_json())
     until(lambda: c.get("/api/robots/fuzz/state")["operating_state"]["seq"] == 3, "the next valid state")
 
