@@ -5,6 +5,9 @@ the picture's left). The tip is projected with the scope's pose before and after
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 from conftest import ROBOT, Stack
@@ -41,7 +44,7 @@ def test_right_in_the_endoscope_view_is_right_in_its_picture(context: BrowserCon
     context.add_init_script(FAKE_PAD_JS)
     page: Page = open_view(context, s, "operator", "alice")
     pivot_ready(s)
-    rcm = np.array(s.state()["rcm_m"])
+    rcm = np.array(s.wait_state(lambda v: v["rcm_m"] is not None)["rcm_m"])  # published at ~19 Hz
     front = {"position_m": off(rcm, 0.03, 0.25, 0.05), "look_at_m": off(rcm, 0.0, 0.05, 0.0)}
     r = s.call("PUT", SCOPE, front, who="alice")
     assert r.status == 200, r.body
@@ -88,5 +91,88 @@ def test_right_in_the_endoscope_view_is_right_in_its_picture(context: BrowserCon
         why = moves_right(cam, rcm, t0, t1)
         assert not why, f"stick right: {why}"
         assert t1[3] == pytest.approx(t0[3], abs=1e-9)  # no roll
+    finally:
+        s.call("DELETE", SCOPE, who="alice")
+
+
+TOUR = (
+    ("right", (1.0, 0.0, 0.0, 0.0), 0, +1),
+    ("left", (-1.0, 0.0, 0.0, 0.0), 0, -1),
+    ("up", (0.0, -1.0, 0.0, 0.0), 1, -1),
+    ("down", (0.0, 1.0, 0.0, 0.0), 1, +1),
+    ("in", (0.0, 0.0, 0.0, -1.0), 2, +1),
+    ("out", (0.0, 0.0, 0.0, 1.0), 2, -1),
+)
+"""The pad's sticks in the scope's view: (name, left x, left y, right x, right y), the camera axis the
+tip must move along (x right, y down, z into the picture) and which way."""
+TOUR_STEP_M = 0.005
+ROLL_STEP_RAD = np.radians(5.0)
+
+
+def in_camera(cam: cf.CameraPose, rcm: np.ndarray, t: list[float]) -> np.ndarray:
+    """The tip of pivot target ``t`` in the scope's frame (m: x right, y down, z into the picture)."""
+    R = np.asarray(cam.R_base_cam)
+    return R.T @ (pv.tip_pose(rcm, pv.PivotPose.from_array(t))[0] - np.asarray(cam.position_m))
+
+
+def test_the_pivot_tour_with_the_gamepad_in_the_endoscope_view(context: BrowserContext, clean: Stack) -> None:
+    """Seed 002's pivot motion done as an operator does it: in the scope's view, with the deadman held,
+    each stick direction moves the tip that way in the picture (left stick: right, left, up, down;
+    right stick: into and out of the picture) and the right stick's x rolls the tool, nothing else;
+    released, it stops."""
+    s = clean
+    context.add_init_script(FAKE_PAD_JS)
+    page: Page = open_view(context, s, "operator", "alice")
+    pivot_ready(s)
+    rcm = np.array(s.wait_state(lambda v: v["rcm_m"] is not None)["rcm_m"])  # published at ~19 Hz
+    front = {"position_m": off(rcm, 0.03, 0.25, 0.05), "look_at_m": off(rcm, 0.0, 0.05, 0.0)}
+    r = s.call("PUT", SCOPE, front, who="alice")
+    assert r.status == 200, r.body
+    cam = cf.CameraPose(tuple(r.body["position_m"]), tuple(r.body["look_at_m"]), r.body["fov_rad"])  # type: ignore[arg-type]
+    try:
+        page.get_by_role("button", name="Endoscope", exact=True).click()
+        expect(page.get_by_text("camera: the endoscope")).to_be_visible()
+
+        def drive(
+            axes: tuple[float, float, float, float], enough: Callable[[list[float], list[float]], bool]
+        ) -> tuple[list[float], list[float]]:
+            """Deadman held with ``axes`` until ``enough(t0, t)``; released; (t0, t)."""
+            t0 = pivoting(s)
+
+            def moved() -> list[float] | None:
+                t = target(s)
+                if t is None:  # the robot's watchdog on a loaded host: in pivot mode again, pressed anew
+                    t0[:] = pivoting(s)
+                    press(page, axes)
+                    return None
+                return t if enough(t0, t) else None
+
+            press(page, axes)
+            t1 = eventually(moved, lambda: f"the pad at {axes} moves the target from {t0}: {target(s)}", 30.0)
+            set_pad(page, deadman=False)
+            return t0, t1
+
+        def far(t0: list[float], t: list[float]) -> bool:
+            return bool(np.linalg.norm(in_camera(cam, rcm, t) - in_camera(cam, rcm, t0)) > TOUR_STEP_M)
+
+        for name, axes, axis, sign in TOUR:
+            t0, t1 = drive(axes, far)
+            d = in_camera(cam, rcm, t1) - in_camera(cam, rcm, t0)
+            along = sign * d[axis]
+            across = np.delete(d, axis)
+            assert along > 0 and np.all(np.abs(across) < 0.35 * along), f"{name}: the tip moved {1e3 * d} mm"
+            assert t1[3] == pytest.approx(t0[3], abs=1e-9), f"{name}: the tool rolled"
+
+        t0, t1 = drive((0.0, 0.0, 1.0, 0.0), lambda a, b: abs(b[3] - a[3]) > ROLL_STEP_RAD)
+        assert t1[3] > t0[3], f"roll: {t0} -> {t1}"
+        tip_moved = np.linalg.norm(in_camera(cam, rcm, t1) - in_camera(cam, rcm, t0))
+        assert tip_moved < 1e-6, f"roll moved the tip {1e3 * tip_moved:.2f} mm"
+
+        time.sleep(0.3)  # released: a post already sent lands
+        t_released = target(s)
+        time.sleep(1.0)
+        assert t_released is None or target(s) in (None, t_released), (
+            "the target moved with the deadman released"
+        )
     finally:
         s.call("DELETE", SCOPE, who="alice")
