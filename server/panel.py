@@ -52,7 +52,9 @@ def gamepad_mapping_md() -> str:
         "Hold **LB** (the deadman), then: left stick x **yaw**, y **pitch**; right stick y **depth**, "
         f"x **roll**; **RT** the grip closure. Full stick: {math.degrees(yaw):.0f} deg/s, "
         f"{1e3 * depth:.0f} mm/s (the robot's limits) times the speed set bottom left. Released "
-        "LB, a hidden or unfocused page or no lease: the setpoint holds."
+        "LB, a hidden or unfocused page or no lease: the setpoint holds. A 3D mouse: hold its left "
+        "button, then slide right or left, pull toward you (down) or push away (up), press (deeper) "
+        "or lift, twist (roll)."
     )
 
 

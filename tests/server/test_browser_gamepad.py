@@ -13,6 +13,7 @@ from collections.abc import Callable
 import pytest
 from conftest import ROBOT, Stack
 from playwright.sync_api import BrowserContext, Page, expect
+from playwright.sync_api import Error as PlaywrightError
 from pneuma.server.console import pivot_rate_limits
 from test_browser import API, eventually, open_view
 from test_browser import browser as browser  # the module's browser fixture, shared
@@ -20,11 +21,11 @@ from test_browser import context as context
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(400)]
 
-FAKE_PAD_JS = """(() => {
-  const pad = {connected: true, axes: [0, 0, 0, 0],
-               buttons: Array.from({length: 17}, () => ({pressed: false, touched: false, value: 0}))};
+FAKE_DEVICE_JS = """(() => {
+  const pad = {connected: true, deadman: DEADMAN, axes: Array(N_AXES).fill(0),
+               buttons: Array.from({length: N_BUTTONS}, () => ({pressed: false, touched: false, value: 0}))};
   window.pneumaPad = pad;
-  const now = () => ({id: "test pad (STANDARD GAMEPAD)", index: 0, connected: true, mapping: "standard",
+  const now = () => ({id: "ID", index: 0, connected: true, mapping: "MAPPING",
     timestamp: performance.now(), axes: pad.axes.slice(), buttons: pad.buttons.map((b) => ({...b}))});
   Object.defineProperty(navigator, "getGamepads", {configurable: true,
                                                    value: () => [pad.connected ? now() : null]});
@@ -36,17 +37,34 @@ FAKE_PAD_JS = """(() => {
                                                       get: () => (view.visible ? "visible" : "hidden")});
   Object.defineProperty(document, "hasFocus", {configurable: true, value: () => view.focused});
 })();"""
-PAD_STATE_JS = "() => JSON.stringify(window.PNEUMA_PAD.state)"
+
+
+def fake_device_js(name: str, mapping: str, n_axes: int, n_buttons: int, deadman: int) -> str:
+    """A page-injected input device (``window.pneumaPad``: its axes, buttons and the deadman's index)."""
+    subs = {"ID": name, "MAPPING": mapping, "N_AXES": n_axes, "N_BUTTONS": n_buttons, "DEADMAN": deadman}
+    out = FAKE_DEVICE_JS
+    for k, v in subs.items():
+        out = out.replace(k, str(v))
+    return out
+
+
+FAKE_PAD_JS = fake_device_js("test pad (STANDARD GAMEPAD)", "standard", 4, 17, 4)
+FAKE_3D_MOUSE_JS = fake_device_js("3Dconnexion SpaceMouse Compact (Vendor: 256f Product: c635)", "", 6, 2, 0)
+"""A 3D mouse as Chromium lists it: no standard mapping, six axes (x, y, z, rx, ry, rz), two buttons."""
+PAD_STATE_JS = (
+    "() => JSON.stringify({...window.PNEUMA_PAD.state, visibility: document.visibilityState,"
+    " focus: document.hasFocus(), view: window.pneumaView, href: location.href})"
+)
 HOLD_S = 2.0
 """The issue's figure: released, nothing moves for 2 s."""
 SETTLE_S = 0.3
 """Long enough for a post already sent when the pad stopped to land (the page sends every 20 ms)."""
 
 
-def set_pad(page: Page, deadman: bool, axes: tuple[float, float, float, float] = (0, 0, 0, 0)) -> None:
+def set_pad(page: Page, deadman: bool, axes: tuple[float, ...] = (0, 0, 0, 0)) -> None:
     page.evaluate(
-        "([held, axes]) => { const p = window.pneumaPad; p.axes = axes;"
-        " p.buttons[4] = {pressed: held, touched: held, value: held ? 1 : 0}; }",
+        "([held, axes]) => { const p = window.pneumaPad; p.axes = p.axes.map((_, i) => axes[i] || 0);"
+        " p.buttons[p.deadman] = {pressed: held, touched: held, value: held ? 1 : 0}; }",
         [deadman, list(axes)],
     )
 
@@ -118,7 +136,19 @@ def holds(s: Stack, what: str, before: Callable[[], None] | None = None, hold_s:
     assert t0 is None or t1 is None or t1 == t0, f"{what}: the target moved from {t0} to {t1}"
 
 
-def press(page: Page, axes: tuple[float, float, float, float]) -> None:
+def seen(page: Page, restore: str) -> None:
+    """``restore`` run in the page, then wait until its script sees it visible and focused."""
+    page.evaluate(restore)
+    ok = "() => document.visibilityState === 'visible' && document.hasFocus()"
+    try:
+        page.wait_for_function(ok, timeout=5000)
+    except PlaywrightError as exc:
+        raise AssertionError(
+            f"the page is not back to visible and focused: {page.evaluate(PAD_STATE_JS)}"
+        ) from exc
+
+
+def press(page: Page, axes: tuple[float, ...]) -> None:
     """A fresh press of the deadman (released first, long enough for the page's 20 ms poll)."""
     set_pad(page, deadman=False)
     time.sleep(0.1)
@@ -171,16 +201,16 @@ def test_the_deadman_gates_the_sticks(context: BrowserContext, clean: Stack) -> 
     assert "deadman released" in page.locator("#pneuma-gamepad-state").inner_text()
 
     drives_yaw(page, s, -1.0)
-    hide = "() => { pneumaView.visible = false; document.dispatchEvent(new Event('visibilitychange')); }"
+    hide = "() => { window.pneumaView.visible = false; }"  # the script polls: no event needed
     holds(s, "page hidden, deadman held", lambda: page.evaluate(hide), hold_s=1.0)
-    page.evaluate("() => { window.pneumaView.visible = true; }")
+    seen(page, "() => { window.pneumaView.visible = true; }")
 
     drives_yaw(page, s, 1.0)
-    unfocus = "() => { window.pneumaView.focused = false; window.dispatchEvent(new Event('blur')); }"
+    unfocus = "() => { window.pneumaView.focused = false; }"
     holds(s, "window blurred", lambda: page.evaluate(unfocus), 1.0)
     holds(s, "a fresh press on a blurred page", lambda: press(page, (1.0, 0, 0, 0)), 1.0)
 
-    page.evaluate("() => { window.pneumaView.focused = true; }")
+    seen(page, "() => { window.pneumaView.focused = true; }")
     drives_yaw(page, s, -1.0)
     holds(s, "pad disconnected", lambda: page.evaluate("() => { window.pneumaPad.connected = false; }"), 1.0)
 
@@ -208,3 +238,40 @@ def test_a_rate_past_the_speed_limit_is_refused(clean: Stack) -> None:
     assert r.status == 422 and "dt_s" in r.body["detail"], r.body
     boot = s.call("GET", f"/robots/{ROBOT}/operator", token=s.tokens["alice"])
     assert boot.status == 200 and f'"yaw_rad_s": {top}' in str(boot.body), "the page's limits are the robot's"
+
+
+def test_a_3d_mouse_drives_the_pivot_with_its_left_button_held(context: BrowserContext, clean: Stack) -> None:
+    """A 3D mouse (six axes, two buttons, no standard mapping): nothing moves until its left button
+    is held; then sliding the cap right is right (-yaw) and pressing it is deeper; released, it holds."""
+    s = clean
+    context.add_init_script(FAKE_3D_MOUSE_JS)
+    page = open_view(context, s, "operator", "alice")
+    page.wait_for_function("() => window.PNEUMA_PAD !== undefined")
+    expect(page.get_by_text(re.compile(r"A 3D mouse: hold its left button"))).to_be_visible()
+    pivot_ready(s)
+    holds(
+        s,
+        "the cap slid right, the button up",
+        lambda: set_pad(page, deadman=False, axes=(1.0, 0, 0, 0, 0, 0)),
+    )
+    expect(page.locator("#pneuma-gamepad-state")).to_contain_text("3D mouse connected")
+
+    def drive(axes: tuple[float, ...], index: int, sign: float, enough: float) -> None:
+        t0 = [pivoting(s)]
+        press(page, axes)
+
+        def moved() -> list[float] | None:
+            t = target(s)
+            if t is None:  # the robot's watchdog on a loaded host: in pivot mode again, pressed anew
+                t0[0] = pivoting(s)
+                press(page, axes)
+                return None
+            return t if sign * (t[index] - t0[0][index]) > enough else None
+
+        t1 = eventually(moved, lambda: f"{axes} moves {index} from {t0}: {target(s)}", 30.0)
+        others = [i for i in range(4) if i != index]
+        assert [t1[i] for i in others] == pytest.approx([t0[0][i] for i in others], abs=1e-9), (t0, t1)
+
+    drive((1.0, 0, 0, 0, 0, 0), 0, -1.0, math.radians(2))  # slid right: -yaw
+    drive((0, 0, 1.0, 0, 0, 0), 2, 1.0, 0.003)  # pressed: 3 mm deeper
+    holds(s, "the button released", lambda: set_pad(page, deadman=False, axes=(1.0, 0, 1.0, 0, 0, 0)))

@@ -8,7 +8,11 @@
 // A released deadman, a disconnected pad, a hidden tab or one without focus (read on every poll, not
 // from blur events, which a page can miss or see stale), or a refused post (no lease, not in
 // pivot mode) stops it: nothing is sent, the setpoint holds where it is, and driving again needs the
-// deadman released and pressed anew. A 3D mouse that Chromium lists as a gamepad drives it the same way.
+// deadman released and pressed anew.
+// A 3D mouse (a SpaceMouse), which Chromium lists as a gamepad of no standard mapping with six axes
+// (x, y, z, rx, ry, rz) and two buttons, drives it too: its left button (0) is the deadman; sliding
+// the cap right (+x) is right on the screen, pulling it toward you (+y) down, pressing it (+z) deeper,
+// twisting it (+rz) the roll. It has no trigger: the grip is left where it is.
 "use strict";
 (function () {
   const el = document.getElementById("pneuma-boot");
@@ -16,8 +20,19 @@
   if (boot.view !== "operator" || !boot.pivot_rate_max) return;
   const base = window.location.pathname.replace(/\/+$/, "");
   const POLL_MS = 20;
-  const DEADMAN = 4; // standard mapping: LB
-  const GRIP = 7; // RT
+  // per layout: the deadman button, the grip trigger (-1: none), and for each rate [axis, sign]
+  // (stick right is screen right, as the arrow keys: right is -yaw, up is +pitch, up is deeper)
+  const LAYOUTS = {
+    gamepad: {
+      deadman: 4, // standard mapping: LB
+      grip: 7, // RT
+      yaw: [0, -1],
+      pitch: [1, -1],
+      depth: [3, -1],
+      roll: [2, 1],
+    },
+    "3D mouse": { deadman: 0, grip: -1, yaw: [0, -1], pitch: [1, -1], depth: [2, 1], roll: [5, 1] },
+  };
   const GRIP_STEP = 0.02; // a closure change smaller than this is not sent
   const DT_MAX_S = boot.rate_dt_max_s || 0.1;
   const max = boot.pivot_rate_max;
@@ -42,9 +57,20 @@
     return null;
   }
 
-  function trigger(p) {
-    const b = p.buttons[GRIP];
+  function layout(p) {
+    // six axes and at most three buttons, not the standard mapping: a 3D mouse; else a gamepad
+    const mouse = p.mapping !== "standard" && p.axes.length >= 6 && p.buttons.length <= 3;
+    return mouse ? "3D mouse" : "gamepad";
+  }
+
+  function trigger(p, L) {
+    const b = L.grip >= 0 ? p.buttons[L.grip] : undefined;
     return b ? Math.min(1, Math.max(0, b.value || 0)) : 0;
+  }
+
+  function rate(p, L, name, top) {
+    const [axis, sign] = L[name];
+    return sign * settings.scale * top * shaped(p.axes[axis]);
   }
 
   function post(path, body) {
@@ -78,7 +104,8 @@
   function tick() {
     const now = performance.now() / 1000;
     const p = pad();
-    const held = !!(p && p.buttons[DEADMAN] && p.buttons[DEADMAN].pressed);
+    const L = p ? LAYOUTS[layout(p)] : null;
+    const held = !!(p && p.buttons[L.deadman] && p.buttons[L.deadman].pressed);
     // a fresh press: held at load, or by a pad that comes back, is not one
     const pressed = held && !state.held;
     state.held = p ? held : true;
@@ -90,18 +117,15 @@
       state.armed = true;
       state.lastS = now - POLL_MS / 1000;
       state.why = "driving";
-      grip.last = trigger(p); // pressing the deadman sends nothing by itself
+      grip.last = trigger(p, L); // pressing the deadman sends nothing by itself
     }
-    if (state.armed) sendGrip(trigger(p));
+    if (state.armed && L.grip >= 0) sendGrip(trigger(p, L));
     if (!state.armed || state.inflight) return;
-    const k = settings.scale;
-    const ax = p.axes;
-    // stick right is screen right, as the arrow keys: right is -yaw, up is +pitch, up is deeper
     const body = {
-      yaw_rad_s: -k * max.yaw_rad_s * shaped(ax[0]),
-      pitch_rad_s: -k * max.pitch_rad_s * shaped(ax[1]),
-      depth_m_s: -k * max.depth_m_s * shaped(ax[3]),
-      roll_rad_s: k * max.roll_rad_s * shaped(ax[2]),
+      yaw_rad_s: rate(p, L, "yaw", max.yaw_rad_s),
+      pitch_rad_s: rate(p, L, "pitch", max.pitch_rad_s),
+      depth_m_s: rate(p, L, "depth", max.depth_m_s),
+      roll_rad_s: rate(p, L, "roll", max.roll_rad_s),
     };
     const dt = Math.min(now - state.lastS, DT_MAX_S);
     state.lastS = now;
@@ -165,8 +189,8 @@
     setInterval(() => {
       const p = pad();
       const text = p
-        ? "gamepad connected · deadman " + (state.held ? "held" : "released") + " · " + state.why
-        : "no gamepad (LB is the deadman)";
+        ? layout(p) + " connected · deadman " + (state.held ? "held" : "released") + " · " + state.why
+        : "no gamepad (LB is the deadman) or 3D mouse (its left button)";
       if (text !== last) line.textContent = last = text;
     }, 200);
   }
