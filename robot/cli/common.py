@@ -47,6 +47,18 @@ holds the arm where it is."""
 _SAY = threading.Lock()
 
 
+def freeze_heap() -> None:
+    """Before a process starts its real-time work: collect, then move every object built so far
+    (modules, compiled kernels, parameters) out of the cyclic collector's view (``gc.freeze``). A
+    full collection walks every tracked object: in a started robot process (some 146,000) it took
+    77-93 ms here, a stall of the 1 kHz loop longer than the servo watchdog allows; after the freeze
+    it walks only what was made since (under 0.1 ms)."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
+
+
 def say(text: str, stream: TextIO | None = None) -> None:
     """``text`` and its newline in one write, flushed: with Python unbuffered (``-u``,
     ``PYTHONUNBUFFERED``) ``print`` writes the two apart, and a line another thread prints to the

@@ -15,6 +15,7 @@ from pneuma.robot.cli.common import (
     add_listen_option,
     add_network_options,
     add_zenoh_config_option,
+    freeze_heap,
     listen_where,
     load_calibrations,
     network,
@@ -112,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
+    freeze_heap()
     loop = threading.Thread(target=pacer.run, args=(core.tick, stop), name="pneuma-control", daemon=True)
     loop.start()
     node.start()

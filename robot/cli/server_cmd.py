@@ -13,6 +13,7 @@ from pneuma.robot.cli.common import (
     add_tls_options,
     add_zenoh_config_option,
     check_port,
+    freeze_heap,
     network,
 )
 from pneuma.robot.errors import ParameterError
@@ -56,5 +57,6 @@ def run(args: argparse.Namespace) -> int:
     svc = service.build(
         args.connect, args.zenoh_config, robot_credentials=args.robot_credential, router=router, tls=zenoh_tls
     )
+    freeze_heap()  # a full collection of the started console otherwise stalls its pivot stream
     service.serve(svc, args.host, args.port, tls=files)
     return 0

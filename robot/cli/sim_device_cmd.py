@@ -13,6 +13,7 @@ from pneuma.robot.cli.common import (
     add_zenoh_config_option,
     check_id,
     check_zenoh_config,
+    freeze_heap,
     listen_where,
     network,
     open_connected,
@@ -51,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--watchdog-ms {args.watchdog_ms} outside [5, 1000]")
     device = SimDevice(session, args.id, args.rate_hz, watchdog_s=args.watchdog_ms / 1e3)
     stop = stop_on_signals()
+    freeze_heap()
     loop = threading.Thread(target=device.run, args=(stop,), name="sim-device", daemon=True)
     loop.start()
     where = listen_where(args.connect, None, router, tls)
