@@ -73,6 +73,9 @@ class SoakResult:
     reentries: int
     puts: int
     robot_timing: dict[str, Any] = field(default_factory=dict)
+    console_stream_max_gap_s: float = float("nan")
+    """The largest gap between two pivot messages the console sent (``GET /api/stats``): past the
+    robot's watchdog, the trips began at the console; under it, on the way or in the robot."""
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -146,6 +149,15 @@ def _open_pages(url: str, n: int, stop: threading.Event, ready: threading.Event,
         browser.close()
 
 
+def _stream_max_gap_s(up: Up) -> float:
+    """The console's largest gap between two pivot messages to arm1 (``GET /api/stats``)."""
+    import urllib.request
+
+    req = urllib.request.Request(f"{up.base}/api/stats", headers={"Authorization": f"Bearer {up.token}"})
+    with urllib.request.urlopen(req, timeout=10) as r:
+        return float(json.loads(r.read())["robots"]["arm1"]["stream_max_gap_s"])
+
+
 def run(duration_s: float = 600.0, pages: int = 8, out: Callable[[str], None] = print) -> SoakResult:
     import tempfile
 
@@ -188,6 +200,7 @@ def run(duration_s: float = 600.0, pages: int = 8, out: Callable[[str], None] = 
                 next_put += 1.0 / STREAM_HZ
                 time.sleep(max(0.0, next_put - time.monotonic()))
             watch.streaming = False
+            gap_s = _stream_max_gap_s(up)
             arm.set_mode("hold")
             arm.disable()
         finally:
@@ -206,4 +219,5 @@ def run(duration_s: float = 600.0, pages: int = 8, out: Callable[[str], None] = 
         reentries=reentries,
         puts=puts,
         robot_timing=watch.timing,
+        console_stream_max_gap_s=gap_s,
     )

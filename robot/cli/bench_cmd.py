@@ -160,6 +160,7 @@ def _soak(args: argparse.Namespace) -> int:
     print(f"streamed {r.duration_s:.0f} s with {r.pages} monitor pages; {r.puts} targets put")
     print(f"servo watchdog ({1e3 * r.servo_timeout_s:.0f} ms) tripped {r.servo_timeouts} times")
     print(f"left pivot mode {r.left_pivot} times; targets refused {r.put_errors}")
+    print(f"the console's pivot stream: largest gap {1e3 * r.console_stream_max_gap_s:.0f} ms")
     t = r.robot_timing
     if t:
         print(
