@@ -39,8 +39,10 @@ def moves_right(cam: cf.CameraPose, rcm: np.ndarray, t0: list[float], t1: list[f
     return "" if ok else f"the tip went from ({u0:.4f}, {v0:.4f}) to ({u1:.4f}, {v1:.4f}) in the picture"
 
 
-def test_right_in_the_endoscope_view_is_right_in_its_picture(context: BrowserContext, clean: Stack) -> None:
-    s = clean
+def through_a_scope_in_front(context: BrowserContext, s: Stack) -> tuple[Page, np.ndarray, cf.CameraPose]:
+    """Alice's operator page (with the fake pad) looking through a scope in front of the tool, which
+    looks back at it (the base frame's right, -yaw, is the picture's left): the page, the RCM and the
+    scope's pose. The caller puts the default scope back (``DELETE``)."""
     context.add_init_script(FAKE_PAD_JS)
     page: Page = open_view(context, s, "operator", "alice")
     pivot_ready(s)
@@ -52,7 +54,16 @@ def test_right_in_the_endoscope_view_is_right_in_its_picture(context: BrowserCon
     try:
         page.get_by_role("button", name="Endoscope", exact=True).click()
         expect(page.get_by_text("camera: the endoscope")).to_be_visible()
+    except BaseException:
+        s.call("DELETE", SCOPE, who="alice")
+        raise
+    return page, rcm, cam
 
+
+def test_right_in_the_endoscope_view_is_right_in_its_picture(context: BrowserContext, clean: Stack) -> None:
+    s = clean
+    page, rcm, cam = through_a_scope_in_front(context, s)
+    try:
         # the right arrow key: one nudge (1 deg of the base frame's yaw, read as right in the picture)
         page.bring_to_front()
 
@@ -121,17 +132,8 @@ def test_the_pivot_tour_with_the_gamepad_in_the_endoscope_view(context: BrowserC
     right stick: into and out of the picture) and the right stick's x rolls the tool, nothing else;
     released, it stops."""
     s = clean
-    context.add_init_script(FAKE_PAD_JS)
-    page: Page = open_view(context, s, "operator", "alice")
-    pivot_ready(s)
-    rcm = np.array(s.wait_state(lambda v: v["rcm_m"] is not None)["rcm_m"])  # published at ~19 Hz
-    front = {"position_m": off(rcm, 0.03, 0.25, 0.05), "look_at_m": off(rcm, 0.0, 0.05, 0.0)}
-    r = s.call("PUT", SCOPE, front, who="alice")
-    assert r.status == 200, r.body
-    cam = cf.CameraPose(tuple(r.body["position_m"]), tuple(r.body["look_at_m"]), r.body["fov_rad"])  # type: ignore[arg-type]
+    page, rcm, cam = through_a_scope_in_front(context, s)
     try:
-        page.get_by_role("button", name="Endoscope", exact=True).click()
-        expect(page.get_by_text("camera: the endoscope")).to_be_visible()
 
         def drive(
             axes: tuple[float, float, float, float], enough: Callable[[list[float], list[float]], bool]
