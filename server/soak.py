@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import threading
 import time
 from collections import Counter
@@ -73,6 +74,9 @@ class SoakResult:
     reentries: int
     puts: int
     robot_timing: dict[str, Any] = field(default_factory=dict)
+    trip_silent_ms: list[float] = field(default_factory=list)
+    """At each trip, how long the robot had heard nothing on its pivot stream when its watchdog saw
+    it (its event says): the timeout plus how late the loop's tick was, not the whole gap."""
     console_stream_max_gap_s: float = float("nan")
     """The largest gap between two pivot messages the console sent (``GET /api/stats``): past the
     robot's watchdog, the trips began at the console; under it, on the way or in the robot."""
@@ -92,6 +96,8 @@ class _RobotWatch:
         self._P = P
         self.session = zenoh.open(client_config(endpoint))
         self.events: Counter[str] = Counter()
+        self.silent_ms: list[float] = []
+        """How long the stream had been silent at each trip, by the robot's clock (its event's detail)."""
         self.left_pivot = 0
         self.mode = ""
         self.timing: dict[str, Any] = {}
@@ -104,9 +110,17 @@ class _RobotWatch:
         ]
 
     def _on_event(self, sample: Any) -> None:
-        kind = json.loads(sample.payload.to_bytes()).get("kind", "?")
+        event = json.loads(sample.payload.to_bytes())
+        kind = event.get("kind", "?")
+        silent = (
+            re.search(r"silent for (\d+) ms", str(event.get("detail", "")))
+            if kind == "servo_timeout"
+            else None
+        )
         with self._lock:
             self.events[kind] += 1
+            if silent:
+                self.silent_ms.append(float(silent.group(1)))
 
     def _on_state(self, sample: Any) -> None:
         mode = json.loads(sample.payload.to_bytes()).get("mode", "")
@@ -220,4 +234,5 @@ def run(duration_s: float = 600.0, pages: int = 8, out: Callable[[str], None] = 
         puts=puts,
         robot_timing=watch.timing,
         console_stream_max_gap_s=gap_s,
+        trip_silent_ms=sorted(watch.silent_ms),
     )

@@ -161,6 +161,12 @@ def _soak(args: argparse.Namespace) -> int:
     print(f"servo watchdog ({1e3 * r.servo_timeout_s:.0f} ms) tripped {r.servo_timeouts} times")
     print(f"left pivot mode {r.left_pivot} times; targets refused {r.put_errors}")
     print(f"the console's pivot stream: largest gap {1e3 * r.console_stream_max_gap_s:.0f} ms")
+    if r.trip_silent_ms:
+        gaps = r.trip_silent_ms
+        mid = gaps[len(gaps) // 2]
+        print(
+            f"the robot's stream at the trips: silent {gaps[0]:.0f} to {gaps[-1]:.0f} ms (median {mid:.0f})"
+        )
     t = r.robot_timing
     if t:
         print(

@@ -197,11 +197,11 @@ class SupervisorBase:
             return [fl.sensor_stale(age)]
         return fl.frame_faults(self.frame, self.s)
 
-    def _stop_streaming(self, why: str) -> None:
+    def _stop_streaming(self, why: str, detail: str = "") -> None:
         if self.state == State.ENABLED and self.mode != Mode.HOLD:
             self._enter_hold()
             self._set(mode=Mode.HOLD)
-            self._event(why)
+            self._event(why, detail)
 
     def _enter_hold(self) -> None:
         """Hold where the setpoint is, the controllers keeping their state (no bump); from hand
@@ -248,8 +248,15 @@ class SupervisorBase:
     def _watch_streams(self, now_s: float) -> None:
         timeout = self.s.servo_timeout_s
         for name in ("pivot", "arm"):
-            if self.streams[name].timed_out(now_s, timeout):
-                self._stop_streaming("servo_timeout")
+            stream = self.streams[name]
+            if stream.timed_out(now_s, timeout):
+                assert stream.last_s is not None  # timed_out says so
+                silent_ms = 1e3 * (now_s - stream.last_s)
+                self._stop_streaming(
+                    "servo_timeout",
+                    f"{name} stream silent for {silent_ms:.0f} ms (the watchdog is {1e3 * timeout:.0f} ms): "
+                    "the arm holds where it is",
+                )
         for name in ("forceps", "grasp"):
             if self.streams[name].timed_out(now_s, timeout):
                 self.streams[name].stop()
