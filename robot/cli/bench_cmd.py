@@ -165,7 +165,7 @@ def _soak(args: argparse.Namespace) -> int:
         gaps = r.trip_silent_ms
         mid = gaps[len(gaps) // 2]
         print(
-            f"the robot's stream at the trips: silent {gaps[0]:.0f} to {gaps[-1]:.0f} ms (median {mid:.0f})"
+            f"the robot's stream at its watchdog: silent {gaps[0]:.0f}-{gaps[-1]:.0f} ms (median {mid:.0f})"
         )
     t = r.robot_timing
     if t:
