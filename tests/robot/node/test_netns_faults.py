@@ -77,6 +77,7 @@ class FaultProxy:
         self.stall_every_s = 1.0
         self._t0 = time.monotonic()
         self._writers: set[asyncio.StreamWriter] = set()
+        self._refuse_until = 0.0
         self._loop = asyncio.new_event_loop()
         self._ready = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -90,12 +91,28 @@ class FaultProxy:
     def clean(self) -> None:
         self.delay_s = self.stall_s = 0.0
 
-    def reset(self) -> None:
-        def close_all() -> None:
-            for w in list(self._writers):
-                w.transport.abort()
+    def reset(self, refuse_s: float = 0.3) -> int:
+        """Abort every live connection through the proxy, at once, and refuse new ones for
+        ``refuse_s`` (a reconnect within one publishing period would lose nothing to report); how
+        many there were."""
+        self._refuse_until = time.monotonic() + refuse_s
 
-        self._loop.call_soon_threadsafe(close_all)
+        async def close_all() -> int:
+            live = [w for w in self._writers if not w.is_closing()]
+            for w in live:
+                w.transport.abort()
+            self._writers -= set(live)
+            return len(live) // 2  # each connection is a pair of streams
+
+        return asyncio.run_coroutine_threadsafe(close_all(), self._loop).result(timeout=5)
+
+    def live(self) -> int:
+        """How many connections run through the proxy now."""
+
+        async def count() -> int:
+            return sum(1 for w in self._writers if not w.is_closing()) // 2
+
+        return asyncio.run_coroutine_threadsafe(count(), self._loop).result(timeout=5)
 
     def _stalled(self) -> bool:
         return self.stall_s > 0 and (time.monotonic() - self._t0) % self.stall_every_s < self.stall_s
@@ -111,6 +128,9 @@ class FaultProxy:
         self._loop.run_forever()
 
     async def _accept(self, down_r: asyncio.StreamReader, down_w: asyncio.StreamWriter) -> None:
+        if time.monotonic() < self._refuse_until:
+            down_w.transport.abort()
+            return
         try:
             up_r, up_w = await asyncio.open_connection(*self.upstream)
         except OSError:
@@ -466,8 +486,10 @@ def test_a_recorder_reports_the_gaps_of_a_link_reset_and_the_robot_holds_and_com
     rec = site.recorder(3.0)
     rec.wait_for("recording to")
     time.sleep(1.0)
-    site.proxy.reset()  # arm1's link to the router drops; the robot reconnects by itself
+    _until(lambda: site.proxy.live() > 0, 2.0)  # arm1's link runs through the proxy
+    cut = site.proxy.reset()  # arm1's link to the router drops; the robot reconnects by itself
     text = rec.output()
+    assert cut > 0, f"no connection through the proxy to reset: {text}"
     assert rec.proc.returncode == 0, text
     gaps = next((x for x in text.splitlines() if x.startswith("GAPS")), None)
     site.figures["reset_link_recorder"] = gaps  # type: ignore[assignment]
