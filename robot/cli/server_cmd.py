@@ -57,6 +57,6 @@ def run(args: argparse.Namespace) -> int:
     svc = service.build(
         args.connect, args.zenoh_config, robot_credentials=args.robot_credential, router=router, tls=zenoh_tls
     )
-    freeze_heap()  # a full collection of the started console otherwise stalls its pivot stream
+    freeze_heap()
     service.serve(svc, args.host, args.port, tls=files)
     return 0

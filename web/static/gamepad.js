@@ -119,7 +119,7 @@
       state.why = "driving";
       grip.last = trigger(p, L); // pressing the deadman sends nothing by itself
     }
-    if (state.armed && L.grip >= 0) sendGrip(trigger(p, L));
+    if (state.armed) sendGrip(trigger(p, L)); // no trigger: always 0, never sent
     if (!state.armed || state.inflight) return;
     const body = {
       yaw_rad_s: rate(p, L, "yaw", max.yaw_rad_s),
